@@ -1,0 +1,44 @@
+# make run: set up .venv, run the paper sweep headless, write results and figures.
+# make test: set up .venv, run the whole test suite.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+RESULTS ?= results/paper
+
+.PHONY: install run test net stress bench sysdeps clean
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+# sumo-gui tests need a virtual display; skipped with a reason if it cannot be installed
+sysdeps:
+	@command -v xvfb-run >/dev/null 2>&1 || { \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq xvfb xauth >/dev/null) \
+	  || echo "warning: could not install xvfb; sumo-gui tests will be skipped"; }
+
+run: install
+	$(BIN)/rampctl sweep scenarios/paper.toml --out $(RESULTS) --resume
+	$(BIN)/rampctl trajectories scenarios/paper.toml --out $(RESULTS)/trajectories
+	$(BIN)/rampctl figures $(RESULTS)
+
+test: install sysdeps
+	$(BIN)/python -m pytest -q
+
+net: install
+	$(BIN)/rampctl net
+
+stress: install
+	$(BIN)/python -m controller.stress
+
+bench: install
+	$(BIN)/python benchmarks/planner.py
+	$(BIN)/python benchmarks/loop.py
+
+clean:
+	rm -rf $(VENV) results .pytest_cache

@@ -1,0 +1,109 @@
+"""``rampctl``: the command line. Bad input exits 2 with one line, SUMO failures exit 1."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, Callable, NoReturn, Sequence
+
+from .config import METHODS, load_scenario
+from .errors import InputError, SimulationError
+from .runlog import jsonable
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse prints usage too)
+        raise InputError(message)
+
+
+def _scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario TOML file, e.g. scenarios/paper.toml")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key (dotted path, TOML value); repeatable")
+
+
+def _cmd_run(a: argparse.Namespace) -> int:
+    from .loop import RunSpec, run_to_dir
+
+    sc = load_scenario(a.scenario, a.overrides)
+    seed = sc.run.seed if a.seed is None else a.seed
+    spec = RunSpec(distance_m=a.distance, seed=seed, method=a.method, backend=a.backend)
+    out = Path(a.out) if a.out else Path("runs") / f"{sc.name}_{a.method}_d{a.distance:g}_s{seed}"
+    summary = run_to_dir(sc, spec, out, gui=a.gui, delay_ms=a.delay)
+    keys = ("method", "seed", "distance_m", "merged", "collisions", "decision_time_s",
+            "lane_change_start_s", "lane_change_end_s", "mean_speed_mps", "min_ttc_fv_s")
+    print(json.dumps(jsonable({k: summary.get(k) for k in keys})))
+    print(f"run directory: {out}")
+    return 0
+
+
+def _cmd_net(a: argparse.Namespace) -> int:
+    from .netgen import build_net
+
+    print(build_net(Path(a.net_dir)))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    p = _Parser(prog="rampctl", description=__doc__)
+    p.add_argument("--version", action="version", version=f"rampctl {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    r = sub.add_parser("run", help="run one scenario in SUMO and write a run directory")
+    _scenario_args(r)
+    r.add_argument("--distance", type=float, default=0.0, help="initial x_FV - x_AV in m (positive: FV ahead)")
+    r.add_argument("--seed", type=int, default=None, help="SUMO seed (default: run.seed)")
+    r.add_argument("--method", choices=METHODS, default="proposed")
+    r.add_argument("--backend", choices=("libsumo", "traci"), default="libsumo")
+    r.add_argument("--out", default=None, help="run directory (default: runs/<scenario>_<method>_d<D>_s<SEED>)")
+    r.add_argument("--gui", action="store_true", help="live view in sumo-gui")
+    r.add_argument("--delay", type=float, default=0.0, help="sumo-gui delay per step in ms")
+    r.set_defaults(func=_cmd_run)
+
+    n = sub.add_parser("net", help="regenerate sumo_net/ramp.net.xml with netconvert")
+    n.add_argument("--net-dir", default=str(Path(__file__).resolve().parent.parent / "sumo_net"))
+    n.set_defaults(func=_cmd_net)
+
+    for register in _extensions():
+        register(sub, _scenario_args)
+    return p
+
+
+def _extensions() -> list[Callable[..., Any]]:
+    """Subcommands that live in their own modules (sweep, trajectories, figures, replay)."""
+    import importlib
+
+    found = []
+    for mod in ("controller.sweep", "controller.trajectories.compare", "controller.replay", "analysis.cli"):
+        try:
+            m = importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name != mod:
+                raise
+            continue
+        if hasattr(m, "register_cli"):
+            found.append(m.register_cli)
+    return found
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"rampctl: error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        print(f"rampctl: SUMO failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("rampctl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,373 @@
+"""Typed, validated scenario configuration loaded from TOML.
+
+Every field carries its unit in its name and its valid range in its metadata;
+``load_scenario`` rejects unknown keys, wrong types and out-of-range values with
+an :class:`InputError` naming the dotted key. ``--set KEY=VALUE`` overrides go
+through the same validation (:func:`apply_overrides`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, get_args, get_origin, get_type_hints
+
+from .errors import InputError
+
+
+def _f(default: Any, lo: float | None = None, hi: float | None = None, *, choices: tuple = ()) -> Any:
+    """Field with a default and an inclusive valid range (or a set of choices)."""
+    return field(default=default, metadata={"lo": lo, "hi": hi, "choices": choices})
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    step_s: float = _f(0.1, 0.01, 1.0)
+    warmup_s: float = _f(30.0, 0.0, 3600.0)  # background traffic only, so the road is populated
+    max_duration_s: float = _f(40.0, 1.0, 3600.0)  # after the AV starts; the run ends earlier at the road end
+    seed: int = _f(0, 0, 2**31 - 1)
+    sensing_range_m: float = _f(100.0, 5.0, 1000.0)
+    clear_zone_m: float = _f(8.0, 0.0, 100.0)  # background vehicles this close to a placed vehicle are removed
+
+
+@dataclass(frozen=True)
+class RoadConfig:
+    net_file: str = "../sumo_net/ramp.net.xml"  # relative to the scenario file
+    ramp_length_m: float = _f(180.0, 10.0, 10000.0)
+    main_length_m: float = _f(250.0, 10.0, 10000.0)
+    lane_width_m: float = _f(3.5, 2.0, 6.0)
+    main_lane_y_m: float = _f(0.0, -100.0, 100.0)
+    ramp_lane_y_m: float = _f(-3.5, -100.0, 100.0)
+    speed_limit_mps: float = _f(25.0, 1.0, 60.0)  # set on every lane at start (traci lane.setMaxSpeed)
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    length_m: float = _f(4.5, 1.0, 20.0)
+    width_m: float = _f(2.0, 0.5, 4.0)
+    wheelbase_m: float = _f(2.7, 0.5, 10.0)  # paper's L: not given; a mid-size car
+    min_speed_mps: float = _f(0.0, 0.0, 100.0)
+    max_speed_mps: float = _f(33.0, 1.0, 100.0)
+    max_accel_mps2: float = _f(3.0, 0.1, 15.0)
+    max_decel_mps2: float = _f(6.0, 0.1, 15.0)
+    max_steer_rad: float = _f(0.5, 0.01, 1.5)
+    max_lat_accel_mps2: float = _f(4.0, 0.1, 15.0)
+
+
+@dataclass(frozen=True)
+class DemandConfig:
+    ramp_veh_per_h: float = _f(200.0, 0.0, 3600.0)
+    main_veh_per_h: float = _f(100.0, 0.0, 3600.0)
+    arrivals: str = _f("poisson", choices=("poisson", "uniform"))
+    speed_factor_mean: float = _f(1.0, 0.2, 2.0)
+    speed_factor_dev: float = _f(0.1, 0.0, 1.0)
+    sigma: float = _f(0.5, 0.0, 1.0)  # Krauss driver imperfection of background traffic
+    tau_s: float = _f(1.0, 0.1, 5.0)
+
+
+@dataclass(frozen=True)
+class AVConfig:
+    start_x_m: float = _f(40.0, 0.0, 10000.0)  # AV front bumper when control starts
+    start_speed_mps: float = _f(22.0, 0.0, 100.0)  # paper: 22 m/s
+    desired_speed_mps: float = _f(26.4, 0.1, 100.0)  # paper: "26,4" m/s
+    fv_speed_mps: float = _f(22.0, 0.0, 100.0)  # FV's insertion speed
+    rv_gap_m: float = _f(20.0, 0.0, 1000.0)  # RV's front bumper this far behind the AV's
+    rv_speed_mps: float = _f(22.0, 0.0, 100.0)
+
+
+@dataclass(frozen=True)
+class IDMConfig:
+    """Car following on the ramp before the decision (Treiber's IDM)."""
+
+    max_accel_mps2: float = _f(1.5, 0.1, 10.0)
+    comfort_decel_mps2: float = _f(2.0, 0.1, 10.0)
+    time_headway_s: float = _f(1.2, 0.1, 5.0)
+    min_gap_m: float = _f(2.0, 0.0, 20.0)
+    delta: float = _f(4.0, 1.0, 10.0)
+
+
+@dataclass(frozen=True)
+class DecisionConfig:
+    """Eqs 2-4 and the trigger rule (see docs/paper-mapping.md)."""
+
+    threshold_s: float = _f(0.18, 0.0, 100.0)  # C_AV threshold; calibrated to a ~1.24 s decision at 22 m/s
+    gain_threshold_s: float = _f(0.0, -100.0, 100.0)  # require C_AV - C_vir >= this
+    mandatory_distance_m: float = _f(40.0, 0.0, 1000.0)  # trigger regardless this close to the ramp end
+    vir_lookahead_m: float = _f(60.0, 0.0, 1000.0)  # main-lane window that defines V_vir
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Arrow-cluster sampling (eqs 5-7) and losses (eqs 8-11)."""
+
+    d_min_m: float = _f(30.0, 1.0, 1000.0)
+    d_max_m: float = _f(100.0, 1.0, 1000.0)
+    num_d: int = _f(20, 1, 400)  # M
+    t_min_s: float = _f(1.5, 0.1, 60.0)
+    t_max_s: float = _f(5.0, 0.1, 60.0)
+    num_t: int = _f(20, 1, 400)  # N
+    v_comfort_mps: float = _f(24.0, 0.0, 100.0)
+    risk_samples: int = _f(50, 2, 1000)
+    replan_period_s: float = _f(0.1, 0.0, 100.0)
+    w_yx: float = _f(1.0, 0.0, 1e9)
+    w_xt: float = _f(1.0, 0.0, 1e9)
+    w_risk: float = _f(10.0, 0.0, 1e9)
+    w_yx_1: float = _f(1.0, 0.0, 1e9)
+    w_yx_2: float = _f(100.0, 0.0, 1e9)
+    w_yx_3: float = _f(1000.0, 0.0, 1e9)
+    w_xt_1: float = _f(0.1, 0.0, 1e9)
+    w_xt_2: float = _f(1.0, 0.0, 1e9)
+    w_xt_3: float = _f(1.0, 0.0, 1e9)
+    p1: float = _f(0.5, 0.0, 1e6)  # lateral weight in d_risk (1/m^2)
+    p2: float = _f(0.02, 0.0, 1e6)  # longitudinal weight in d_risk (1/m^2)
+    safety_gap_m: float = _f(2.0, 0.0, 100.0)  # bumper-to-bumper gap kept with lateral overlap
+    safety_time_gap_s: float = _f(0.5, 0.0, 10.0)  # plus this times the follower's speed
+    post_horizon_s: float = _f(2.0, 0.0, 30.0)  # safety checked this long after the lane change ends
+    lateral_done_m: float = _f(0.1, 0.0, 2.0)  # lane change complete within this of the main-lane centre
+
+
+@dataclass(frozen=True)
+class APFConfig:
+    """Artificial potential field baseline (docs/baselines.md)."""
+
+    k_lane: float = _f(0.6, 0.0, 1e6)
+    k_speed: float = _f(0.5, 0.0, 1e6)
+    k_rep: float = _f(40.0, 0.0, 1e9)
+    sigma_x_m: float = _f(12.0, 0.1, 1e3)
+    sigma_y_m: float = _f(1.8, 0.1, 1e3)
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    distances_m: tuple[float, ...] = field(default=tuple(float(d) for d in range(-15, 16)))
+    trials: int = _f(10, 1, 100000)
+    methods: tuple[str, ...] = ("proposed",)
+    first_seed: int = _f(0, 0, 2**31 - 1)
+    axes: dict[str, tuple] = field(default_factory=dict)  # extra axes: dotted scenario key -> values
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = "paper"
+    description: str = ""
+    run: RunConfig = field(default_factory=RunConfig)
+    road: RoadConfig = field(default_factory=RoadConfig)
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    demand: DemandConfig = field(default_factory=DemandConfig)
+    av: AVConfig = field(default_factory=AVConfig)
+    idm: IDMConfig = field(default_factory=IDMConfig)
+    decision: DecisionConfig = field(default_factory=DecisionConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    apf: APFConfig = field(default_factory=APFConfig)
+    sweep: SweepConfig = field(default_factory=SweepConfig)
+    base_dir: str = "."  # directory of the scenario file; relative paths resolve against it
+
+    @property
+    def net_path(self) -> Path:
+        return (Path(self.base_dir) / self.road.net_file).resolve()
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain, TOML-compatible dict (``base_dir`` excluded)."""
+        d = _plain(self)
+        d.pop("base_dir", None)
+        return d
+
+    def sha256(self) -> str:
+        """Stable digest of the effective configuration (after overrides)."""
+        import json
+
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()
+
+    def with_values(self, values: dict[str, Any]) -> "Scenario":
+        """A copy with dotted-key values applied and validated."""
+        raw = self.to_dict()
+        for key, value in values.items():
+            _set_dotted(raw, key, value)
+        return from_dict(raw, base_dir=self.base_dir)
+
+
+def _plain(obj: Any) -> Any:
+    if dataclasses.is_dataclass(obj):
+        return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    return obj
+
+
+def _set_dotted(raw: dict[str, Any], key: str, value: Any) -> None:
+    parts = key.split(".")
+    node = raw
+    for p in parts[:-1]:
+        if not isinstance(node.get(p), dict):
+            raise InputError(f"unknown key '{key}'")
+        node = node[p]
+    if parts[-1] not in node and not (len(parts) >= 2 and parts[-2] == "axes"):
+        raise InputError(f"unknown key '{key}'")
+    node[parts[-1]] = value
+
+
+def _coerce(key: str, tp: Any, value: Any, meta: dict[str, Any]) -> Any:
+    origin = get_origin(tp)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{key}: expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise InputError(f"{key}: must be finite, got {value!r}")
+    elif tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            else:
+                raise InputError(f"{key}: expected an integer, got {value!r}")
+    elif tp is str:
+        if not isinstance(value, str):
+            raise InputError(f"{key}: expected a string, got {value!r}")
+    elif origin is tuple:
+        (inner, *_rest) = get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise InputError(f"{key}: expected a list, got {value!r}")
+        return tuple(_coerce(f"{key}[{i}]", inner, v, {}) for i, v in enumerate(value))
+    elif origin is dict:
+        if not isinstance(value, dict):
+            raise InputError(f"{key}: expected a table, got {value!r}")
+        return dict(value)
+    lo, hi, choices = meta.get("lo"), meta.get("hi"), meta.get("choices") or ()
+    if choices and value not in choices:
+        raise InputError(f"{key}: must be one of {', '.join(map(str, choices))}, got {value!r}")
+    if lo is not None and value < lo:
+        raise InputError(f"{key}: must be >= {lo}, got {value!r}")
+    if hi is not None and value > hi:
+        raise InputError(f"{key}: must be <= {hi}, got {value!r}")
+    return value
+
+
+def _build(cls: type, raw: Any, prefix: str) -> Any:
+    if not isinstance(raw, dict):
+        raise InputError(f"{prefix or 'scenario'}: expected a table, got {raw!r}")
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        raise InputError(f"unknown key '{prefix}{unknown[0]}'")
+    kwargs: dict[str, Any] = {}
+    for name, value in raw.items():
+        tp = hints[name]
+        key = f"{prefix}{name}"
+        if dataclasses.is_dataclass(tp):
+            kwargs[name] = _build(tp, value, key + ".")
+        else:
+            kwargs[name] = _coerce(key, tp, value, dict(fields[name].metadata))
+    return cls(**kwargs)
+
+
+def _sweep_from_raw(raw: dict[str, Any]) -> dict[str, Any]:
+    """Accept ``distances_m = {start, stop, step}`` (inclusive stop) as well as a list."""
+    d = raw.get("distances_m")
+    if isinstance(d, dict):
+        try:
+            start, stop, step = float(d["start"]), float(d["stop"]), float(d["step"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError("sweep.distances_m: needs numeric start, stop and step") from exc
+        if step <= 0 or stop < start:
+            raise InputError("sweep.distances_m: needs step > 0 and stop >= start")
+        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        raw = {**raw, "distances_m": [round(start + i * step, 9) for i in range(n)]}
+    return raw
+
+
+def from_dict(raw: dict[str, Any], *, base_dir: str | Path = ".") -> Scenario:
+    raw = dict(raw)
+    if isinstance(raw.get("sweep"), dict):
+        raw["sweep"] = _sweep_from_raw(raw["sweep"])
+    raw["base_dir"] = str(base_dir)
+    sc = _build(Scenario, raw, "")
+    _check_consistency(sc)
+    return sc
+
+
+def _check_consistency(sc: Scenario) -> None:
+    p, v = sc.planner, sc.vehicle
+    if p.d_max_m < p.d_min_m:
+        raise InputError("planner.d_max_m: must be >= planner.d_min_m")
+    if p.t_max_s < p.t_min_s:
+        raise InputError("planner.t_max_s: must be >= planner.t_min_s")
+    if v.max_speed_mps < v.min_speed_mps:
+        raise InputError("vehicle.max_speed_mps: must be >= vehicle.min_speed_mps")
+    if sc.road.main_length_m < sc.road.ramp_length_m:
+        raise InputError("road.main_length_m: must be >= road.ramp_length_m")
+    if sc.av.start_x_m >= sc.road.ramp_length_m - v.length_m:
+        raise InputError("av.start_x_m: puts the AV beyond the end of the ramp lane")
+    if sc.av.start_x_m - sc.av.rv_gap_m < v.length_m:
+        raise InputError("av.rv_gap_m: puts the RV before the start of the ramp lane")
+    for m in sc.sweep.methods:
+        if m not in METHODS:
+            raise InputError(f"sweep.methods: unknown method {m!r} (known: {', '.join(METHODS)})")
+    for d in sc.sweep.distances_m:
+        check_distance(sc, d, key="sweep.distances_m")
+    for key in sc.sweep.axes:
+        if key.startswith("sweep."):
+            raise InputError(f"sweep.axes.{key}: cannot sweep over the sweep table itself")
+        try:
+            _set_dotted(sc.to_dict(), key, None)
+        except InputError:
+            raise InputError(f"sweep.axes: unknown scenario key '{key}'") from None
+
+
+METHODS = ("proposed", "apf", "sumo")
+
+
+def check_distance(sc: Scenario, distance_m: float, *, key: str = "distance") -> None:
+    """The FV's front bumper at x_AV + distance must lie on the main lane."""
+    if not math.isfinite(distance_m):
+        raise InputError(f"{key}: must be finite, got {distance_m!r}")
+    x_fv = sc.av.start_x_m + distance_m
+    if x_fv < sc.vehicle.length_m or x_fv > sc.road.main_length_m:
+        raise InputError(
+            f"{key}: {distance_m:g} m puts the FV at x={x_fv:g} m, off the main lane "
+            f"[{sc.vehicle.length_m:g}, {sc.road.main_length_m:g}] m"
+        )
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` with a TOML value (bare words are taken as strings)."""
+    if "=" not in text:
+        raise InputError(f"--set {text!r}: expected KEY=VALUE")
+    key, _, value_text = text.partition("=")
+    key = key.strip()
+    if not key:
+        raise InputError(f"--set {text!r}: empty key")
+    try:
+        value = tomllib.loads(f"v = {value_text.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = value_text.strip()
+    return key, value
+
+
+def apply_overrides(sc: Scenario, overrides: list[str] | tuple[str, ...]) -> Scenario:
+    if not overrides:
+        return sc
+    return sc.with_values(dict(parse_override(o) for o in overrides))
+
+
+def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Read, validate and override a scenario TOML file."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"scenario file {str(p)!r}: not found")
+    try:
+        raw = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"scenario file {str(p)!r}: malformed TOML ({exc})") from None
+    raw.setdefault("name", p.stem)
+    sc = from_dict(raw, base_dir=p.resolve().parent)
+    sc = apply_overrides(sc, list(overrides))
+    if not sc.net_path.is_file():
+        raise InputError(f"road.net_file: {str(sc.net_path)!r} not found")
+    return sc

@@ -1,0 +1,94 @@
+"""The interface every driving method implements, and what they share."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any
+
+from ..config import Scenario
+from ..idm import idm_accel, integrate_longitudinal
+from ..state import Command, Neighbour, Snapshot, VehicleState
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something a method did, for the run's event log (``events.parquet``)."""
+
+    t_rel_s: float
+    kind: str  # "decision", "plan", "replan", "abort", "merge", "plan_failed", ...
+    detail: str = ""
+
+
+class Method(ABC):
+    """A driving method: reads a :class:`Snapshot`, returns the AV's next :class:`Command`.
+
+    ``sumo_drives`` methods return None and let SUMO move the AV.
+    """
+
+    name: str = ""
+    sumo_drives: bool = False
+
+    def __init__(self, sc: Scenario) -> None:
+        self.sc = sc
+        self.dt = sc.run.step_s
+        self.decision_time_s: float | None = None
+        self.events: list[Event] = []
+        self.phase = "ramp"
+
+    def start(self, av: VehicleState) -> None:
+        """Called once, after the AV is inserted with state ``av``."""
+
+    @abstractmethod
+    def act(self, snap: Snapshot) -> Command | None:
+        """The AV's state at the end of the next step."""
+
+    def telemetry(self) -> dict[str, Any]:
+        """Extra per-step columns (units in the names)."""
+        return {}
+
+    def artifacts(self) -> dict[str, Any]:
+        """Extra tables to store in the run directory: name -> pandas DataFrame."""
+        return {}
+
+    def log(self, t_rel_s: float, kind: str, detail: str = "") -> None:
+        self.events.append(Event(t_rel_s, kind, detail))
+
+    # -- shared helpers -----------------------------------------------------------
+    def follow(self, snap: Snapshot, state: VehicleState, *, lane: int, y_m: float,
+               desired_speed_mps: float, stop_at_x_m: float | None = None) -> VehicleState:
+        """One IDM step along ``lane`` at lateral position ``y_m`` (heading 0).
+
+        ``stop_at_x_m`` adds a standing obstacle there (the ramp end).
+        """
+        leader = snap.leader(lane, x_m=state.x_m)
+        gap: float | None = None
+        v_lead: float | None = None
+        if leader is not None:
+            gap = leader.state.x_m - leader.length_m - state.x_m
+            v_lead = leader.state.speed_mps
+        if stop_at_x_m is not None and (gap is None or stop_at_x_m - state.x_m < gap):
+            gap, v_lead = stop_at_x_m - state.x_m, 0.0
+        a = idm_accel(self.sc.idm, speed_mps=state.speed_mps, desired_speed_mps=desired_speed_mps,
+                      gap_m=gap, leader_speed_mps=v_lead)
+        v = self.sc.vehicle
+        a = min(max(a, -v.max_decel_mps2), v.max_accel_mps2)
+        x, speed, a_eff = integrate_longitudinal(x_m=state.x_m, speed_mps=state.speed_mps, accel_mps2=a,
+                                                 dt_s=self.dt, max_speed_mps=v.max_speed_mps)
+        return VehicleState(x_m=x, y_m=y_m, heading_rad=0.0, speed_mps=speed, accel_mps2=a_eff, steer_rad=0.0)
+
+    def virtual_main_speed(self, snap: Snapshot) -> float:
+        """V_vir of eq. 4: the speed a vehicle in the main lane beside the AV would have.
+
+        The nearest main-lane vehicle within ``decision.vir_lookahead_m`` ahead of the AV
+        (capped at the desired speed); the desired speed when the window is empty.
+        """
+        v_des = self.sc.av.desired_speed_mps
+        lead = snap.leader(1, x_m=snap.av.x_m - self.sc.vehicle.length_m)
+        if lead is None or lead.state.x_m - snap.av.x_m > self.sc.decision.vir_lookahead_m:
+            return v_des
+        return min(lead.state.speed_mps, v_des)
+
+
+def obstacles(snap: Snapshot) -> tuple[Neighbour, ...]:
+    return snap.neighbours

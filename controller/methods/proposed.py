@@ -1,0 +1,133 @@
+"""The paper's method: unsatisfaction decision (eqs 2-4) + arrow-cluster plan (eqs 5-11).
+
+Phases:
+- ``ramp``: IDM behind the ramp-lane leader (the ramp end is a standing obstacle),
+  C_AV and C_vir accumulate; once the rule fires, a plan is sought every step.
+- ``lane_change``: the chosen quintic is tracked exactly (moveToXY). Every
+  ``planner.replan_period_s`` the rest of the plan is checked against fresh
+  predictions; when it became unsafe a new plan is made from the current state,
+  and when none is safe the manoeuvre is aborted.
+- ``abort``: a quintic back to the ramp-lane centre (or lane keeping when none is
+  safe); a main-lane plan is tried every step and taken as soon as one is safe.
+- ``main``: IDM behind the main-lane leader at the desired speed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ..config import Scenario
+from ..decision import Unsatisfaction
+from ..planner import ArrowClusterPlanner, Plan
+from ..state import Command, Snapshot, VehicleState
+from .base import Method
+
+
+class ProposedMethod(Method):
+    name = "proposed"
+
+    def __init__(self, sc: Scenario) -> None:
+        super().__init__(sc)
+        self.planner = ArrowClusterPlanner(sc.planner, sc.vehicle)
+        self.unsat = Unsatisfaction(sc.decision, desired_speed_mps=sc.av.desired_speed_mps, step_s=self.dt)
+        self.state: VehicleState | None = None
+        self.plan: Plan | None = None
+        self.plan_t0_s = 0.0
+        self.first_plan: Plan | None = None
+        self.first_plan_state: VehicleState | None = None
+        self.n_replans = 0
+        self.n_aborts = 0
+        self._steps_since_check = 0
+        self._replan_every = max(1, round(sc.planner.replan_period_s / self.dt))
+
+    def start(self, av: VehicleState) -> None:
+        self.state = av
+
+    # -- phases ---------------------------------------------------------------------
+    def act(self, snap: Snapshot) -> Command:
+        assert self.state is not None, "start() first"
+        t = snap.t_rel_s
+        if self.phase in ("ramp", "abort"):
+            self.unsat.update(self.state.speed_mps, self.virtual_main_speed(snap))
+            if self.decision_time_s is None and self.unsat.should_change(
+                    distance_to_ramp_end_m=self.sc.road.ramp_length_m - self.state.x_m):
+                self.decision_time_s = t
+                self.log(t, "decision", f"C_AV={self.unsat.c_av_s:.4f} C_vir={self.unsat.c_vir_s:.4f}")
+            if self.decision_time_s is not None and self._try_plan(snap, self.sc.road.main_lane_y_m):
+                self.phase = "lane_change"
+                self.log(t, "plan", self._plan_detail())
+        elif self.phase == "lane_change":
+            self._steps_since_check += 1
+            if self._steps_since_check >= self._replan_every:
+                self._steps_since_check = 0
+                self._check_plan(snap)
+
+        if self.phase in ("lane_change", "abort") and self.plan is not None:
+            nxt = self.plan.trajectory.sample(t + self.dt - self.plan_t0_s)
+            if self.phase == "lane_change" and t + self.dt - self.plan_t0_s >= self.plan.trajectory.duration_s - 1e-9:
+                self.phase = "main"
+                self.unsat.reset()
+                self.log(t + self.dt, "merge", f"x={nxt.x_m:.2f}")
+            elif self.phase == "abort" and t + self.dt - self.plan_t0_s >= self.plan.trajectory.duration_s - 1e-9:
+                self.phase, self.plan = "ramp", None
+        elif self.phase == "abort":  # no safe way back either: keep the lane, brake per IDM
+            nxt = self.follow(snap, self.state, lane=0, y_m=self.state.y_m, desired_speed_mps=self.sc.av.desired_speed_mps,
+                              stop_at_x_m=self.sc.road.ramp_length_m)
+        elif self.phase == "main":
+            nxt = self.follow(snap, self.state, lane=1, y_m=self.sc.road.main_lane_y_m,
+                              desired_speed_mps=self.sc.av.desired_speed_mps)
+        else:  # ramp
+            nxt = self.follow(snap, self.state, lane=0, y_m=self.sc.road.ramp_lane_y_m,
+                              desired_speed_mps=self.sc.av.desired_speed_mps, stop_at_x_m=self.sc.road.ramp_length_m)
+        self.state = nxt
+        phase = "stop" if self.phase == "ramp" and nxt.speed_mps < 0.1 else self.phase
+        return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase)
+
+    def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
+        plan = self.planner.plan(self.state, y_target_m=y_target_m, x_limit_m=self.sc.road.ramp_length_m,
+                                 obstacles=snap.neighbours, desired_speed_mps=self.sc.av.desired_speed_mps,
+                                 t_now_s=snap.t_rel_s)
+        if not plan.ok:
+            return False
+        self.plan, self.plan_t0_s = plan, snap.t_rel_s
+        self._steps_since_check = 0
+        if self.first_plan is None:
+            self.first_plan, self.first_plan_state = plan, self.state
+        return True
+
+    def _check_plan(self, snap: Snapshot) -> None:
+        """Keep the plan while its remainder is safe; otherwise replan or abort."""
+        assert self.plan is not None
+        elapsed = snap.t_rel_s - self.plan_t0_s
+        if self.planner.is_safe(self.plan.trajectory, t_from_s=elapsed, obstacles=snap.neighbours):
+            return
+        t = snap.t_rel_s
+        if self._try_plan(snap, self.sc.road.main_lane_y_m):
+            self.n_replans += 1
+            self.log(t, "replan", self._plan_detail())
+            return
+        self.n_aborts += 1
+        self.phase = "abort"
+        back = self.planner.plan(self.state, y_target_m=self.sc.road.ramp_lane_y_m, x_limit_m=math.inf,
+                                 obstacles=snap.neighbours, desired_speed_mps=self.sc.av.desired_speed_mps,
+                                 t_now_s=t)
+        self.plan = back if back.ok else None
+        self.plan_t0_s = t
+        self.log(t, "abort", "back to the ramp lane" if back.ok else "no safe way back: lane keeping")
+
+    def _plan_detail(self) -> str:
+        tr = self.plan.trajectory
+        return f"x_e={tr.x_end_m:.2f} T={tr.duration_s:.2f} U={self.plan.best_loss:.4f}"
+
+    # -- records ----------------------------------------------------------------------
+    def telemetry(self) -> dict[str, Any]:
+        return {"c_av_s": self.unsat.c_av_s, "c_vir_s": self.unsat.c_vir_s}
+
+    def artifacts(self) -> dict[str, Any]:
+        """The first plan's candidate table (Figs 2-3) and its sampled candidate paths."""
+        if self.first_plan is None:
+            return {}
+        table = self.first_plan.candidates.to_frame()
+        paths = self.first_plan.candidate_paths_frame()
+        return {"candidates": table, "candidate_paths": paths}

@@ -1,0 +1,256 @@
+"""The SUMO adapter: the only module that talks to SUMO (libsumo or traci).
+
+It starts SUMO with the run's outputs, inserts the AV/FV/RV, reads every vehicle
+in the AV's sensing range through a context subscription each step, and moves the
+AV with ``moveToXY(keepRoute=2)``. See DESIGN.md for the SUMO facts behind each call.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .config import Scenario
+from .demand import AV_SUMO_TYPE, AV_TYPE, HUMAN_TYPE, ROUTE_ID
+from .errors import SimulationError
+from .state import Command, Neighbour, VehicleState
+from .sumo_tools import preflight_net, sumo_binary, sumo_errors
+
+AV_ID = "av"
+RAMP_LANE, MAIN_LANE = 0, 1
+
+
+@dataclass(frozen=True)
+class SimOutputs:
+    """SUMO's own output files of a run."""
+
+    fcd: Path
+    collisions: Path
+    ssm: Path
+    tripinfo: Path
+    log: Path
+
+    @classmethod
+    def in_dir(cls, run_dir: Path) -> "SimOutputs":
+        return cls(*(run_dir / n for n in ("fcd.xml", "collisions.xml", "ssm.xml", "tripinfo.xml", "sumo.log")))
+
+
+def _load_backend(name: str) -> Any:
+    if name == "libsumo":
+        import libsumo
+
+        return libsumo
+    if name == "traci":
+        import traci
+
+        return traci
+    raise SimulationError(f"unknown backend {name!r}")
+
+
+def heading_to_sumo_angle(heading_rad: float) -> float:
+    """Road-frame heading (rad, CCW from +x) to SUMO's navigational degrees (0 = north, CW)."""
+    return 90.0 - math.degrees(heading_rad)
+
+
+def sumo_angle_to_heading(angle_deg: float) -> float:
+    return math.radians(90.0 - angle_deg)
+
+
+class Sim:
+    """One SUMO simulation; use as a context manager so SUMO is always closed."""
+
+    def __init__(self, sc: Scenario, *, routes: Path, outputs: SimOutputs, seed: int,
+                 backend: str = "libsumo", gui: bool = False, gui_settings: Path | None = None,
+                 delay_ms: float = 0.0) -> None:
+        self.sc = sc
+        self.routes = routes
+        self.outputs = outputs
+        self.seed = seed
+        self.backend_name = backend
+        self.gui = gui
+        self.gui_settings = gui_settings
+        self.delay_ms = delay_ms
+        self.k: Any = None  # libsumo or traci module
+        self._c: Any = None  # its constants
+        self._vars: list[int] = []
+        self._lane_of: dict[str, int] = {}
+        self._length: dict[str, float] = {}
+        self._width: dict[str, float] = {}
+        self.time_s = 0.0
+
+    # -- life cycle -------------------------------------------------------------
+    def command_line(self) -> list[str]:
+        sc, o = self.sc, self.outputs
+        cmd = [
+            sumo_binary("sumo-gui" if self.gui else "sumo"),
+            "--net-file", str(sc.net_path),
+            "--route-files", str(self.routes),
+            "--step-length", f"{sc.run.step_s:g}",
+            "--seed", str(self.seed),
+            "--collision.action", "warn",  # with teleport a moveToXY collision goes undetected
+            "--collision.mingap-factor", "0",  # physical contact only
+            "--collision.check-junctions", "true",
+            "--collision-output", str(o.collisions),
+            "--fcd-output", str(o.fcd),
+            "--fcd-output.acceleration", "true",
+            "--precision", "4",
+            "--device.ssm.explicit", AV_ID,
+            "--device.ssm.measures", "TTC DRAC PET",
+            "--device.ssm.file", str(o.ssm),
+            "--device.ssm.range", "100",
+            "--tripinfo-output", str(o.tripinfo),
+            "--log", str(o.log),
+            "--no-step-log", "true",
+            "--duration-log.disable", "true",
+            "--time-to-teleport", "-1",  # a vehicle stuck at the ramp end waits, it is not beamed away
+        ]
+        if self.gui:
+            cmd += ["--start", "--quit-on-end", "--delay", f"{self.delay_ms:g}"]
+            if self.gui_settings is not None:
+                cmd += ["--gui-settings-file", str(self.gui_settings)]
+        return cmd
+
+    def start(self) -> "Sim":
+        if self.gui and not os.environ.get("DISPLAY"):
+            # libsumo + sumo-gui without a display kills the Python process outright
+            raise SimulationError("sumo-gui needs a display: DISPLAY is not set (try: xvfb-run -a rampctl ...)")
+        self.k = _load_backend(self.backend_name)
+        self._c = self.k.constants
+        c = self._c
+        preflight_net(self.sc.net_path)
+        try:
+            self.k.start(self.command_line())
+        except Exception as exc:  # libsumo raises TraCIException / FatalTraCIError
+            raise SimulationError(f"SUMO failed to start: {sumo_errors(self.outputs.log) or exc}") from None
+        self._vars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION, c.VAR_LANE_ID,
+                      c.VAR_TYPE]
+        main_y, ramp_y = self.sc.road.main_lane_y_m, self.sc.road.ramp_lane_y_m
+        for lane in self.k.lane.getIDList():
+            shape = self.k.lane.getShape(lane)
+            y = sum(p[1] for p in shape) / len(shape)
+            self._lane_of[lane] = MAIN_LANE if abs(y - main_y) <= abs(y - ramp_y) else RAMP_LANE
+            self.k.lane.setMaxSpeed(lane, self.sc.road.speed_limit_mps)
+        self.time_s = float(self.k.simulation.getTime())
+        return self
+
+    def close(self) -> None:
+        if self.k is not None:
+            try:
+                self.k.close()
+            except Exception:  # already closed by SUMO after an error
+                pass
+            self.k = None
+
+    def __enter__(self) -> "Sim":
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- stepping -----------------------------------------------------------------
+    def step(self) -> None:
+        try:
+            self.k.simulationStep()
+        except Exception as exc:
+            raise SimulationError(f"SUMO step failed at t={self.time_s:.2f} s: {sumo_errors(self.outputs.log) or exc}") from None
+        self.time_s = float(self.k.simulation.getTime())
+
+    def run_until(self, t_s: float) -> None:
+        while self.time_s < t_s - 1e-9:
+            self.step()
+
+    # -- placing vehicles --------------------------------------------------------------
+    def clear_zone(self, *, lane: int, x_m: float, half_width_m: float) -> list[str]:
+        """Remove background vehicles whose bodies come within ``half_width_m`` of a front
+        bumper placed at ``x_m`` on ``lane``; returns their ids."""
+        removed = []
+        length = self.sc.vehicle.length_m
+        for vid in self.k.vehicle.getIDList():
+            if self._lane_of.get(self.k.vehicle.getLaneID(vid)) != lane:
+                continue
+            x = self.k.vehicle.getPosition(vid)[0]
+            if x_m - length - half_width_m <= x <= x_m + length + half_width_m:
+                self.k.vehicle.remove(vid)
+                removed.append(vid)
+        return removed
+
+    def add_vehicle(self, vid: str, *, lane: int, x_m: float, speed_mps: float, vtype: str = HUMAN_TYPE,
+                    color: tuple[int, int, int, int] | None = None) -> None:
+        """Insert a vehicle with its front bumper at ``x_m`` on ``lane`` of the first edge."""
+        lane_index = 0 if lane == RAMP_LANE else 1
+        self.k.vehicle.add(vid, ROUTE_ID, typeID=vtype, depart="now", departLane=str(lane_index),
+                           departPos=f"{x_m:.6f}", departSpeed=f"{speed_mps:.6f}")
+        if color is not None:
+            self.k.vehicle.setColor(vid, color)
+
+    def add_av(self, state: VehicleState, *, sumo_drives: bool) -> None:
+        """Insert the AV; an externally driven AV is detached from SUMO's models (DESIGN.md)."""
+        self.add_vehicle(AV_ID, lane=RAMP_LANE, x_m=state.x_m, speed_mps=state.speed_mps,
+                         vtype=AV_SUMO_TYPE if sumo_drives else AV_TYPE, color=(255, 0, 0, 255))
+        if sumo_drives:
+            self.k.vehicle.setMaxSpeed(AV_ID, self.sc.av.desired_speed_mps)
+        else:
+            self.k.vehicle.setSpeedMode(AV_ID, 0)
+            self.k.vehicle.setLaneChangeMode(AV_ID, 0)
+        # moveToXY right after add forces the insertion at the next step; a SUMO-driven AV
+        # is handed back to SUMO's models simply by not moving it again
+        self.move_av(Command(state.x_m, state.y_m, state.heading_rad, state.speed_mps, 0.0, "ramp"))
+
+    def subscribe(self, vids: list[str]) -> None:
+        """Subscribe to the AV's surroundings and to the named vehicles (FV, RV)."""
+        r = self.sc.run.sensing_range_m
+        self.k.vehicle.subscribeContext(AV_ID, self._c.CMD_GET_VEHICLE_VARIABLE, r, self._vars)
+        for vid in [AV_ID, *vids]:
+            self.k.vehicle.subscribe(vid, self._vars)
+
+    def present(self) -> set[str]:
+        return set(self.k.vehicle.getIDList())
+
+    # -- reading and moving -----------------------------------------------------------
+    def _neighbour(self, vid: str, vals: dict[int, Any]) -> Neighbour:
+        c = self._c
+        vtype = vals[c.VAR_TYPE]
+        if vtype not in self._length:
+            self._length[vtype] = float(self.k.vehicletype.getLength(vtype))
+            self._width[vtype] = float(self.k.vehicletype.getWidth(vtype))
+        x, y = vals[c.VAR_POSITION]
+        st = VehicleState(x_m=float(x), y_m=float(y), heading_rad=sumo_angle_to_heading(vals[c.VAR_ANGLE]),
+                          speed_mps=float(vals[c.VAR_SPEED]), accel_mps2=float(vals[c.VAR_ACCELERATION]))
+        return Neighbour(vid=vid, lane=self._lane_of.get(vals[c.VAR_LANE_ID], MAIN_LANE), state=st,
+                         length_m=self._length[vtype], width_m=self._width[vtype])
+
+    def read(self, vid: str) -> Neighbour | None:
+        """Subscribed state of ``vid`` after the last step (None once it has left)."""
+        vals = self.k.vehicle.getSubscriptionResults(vid)
+        if not vals:
+            return None
+        return self._neighbour(vid, vals)
+
+    def surroundings(self) -> tuple[Neighbour, ...]:
+        ctx = self.k.vehicle.getContextSubscriptionResults(AV_ID) or {}
+        return tuple(self._neighbour(vid, vals) for vid, vals in sorted(ctx.items()) if vid != AV_ID)
+
+    def move_av(self, cmd: Command) -> None:
+        self.k.vehicle.moveToXY(AV_ID, "", -1, cmd.x_m, cmd.y_m, angle=heading_to_sumo_angle(cmd.heading_rad),
+                                keepRoute=2)
+        self._pending_speed = (cmd.speed_mps, cmd.accel_mps2)
+
+    def report_av_speed(self) -> None:
+        """After the step: make SUMO report the commanded speed (its own is derived from the
+        displacement along the route and ignores the lateral part)."""
+        v, a = self._pending_speed
+        self.k.vehicle.setPreviousSpeed(AV_ID, v, a)
+
+    def av_collisions(self) -> list[tuple[str, str, str]]:
+        """SUMO's collisions this step involving the AV: (collider, victim, type)."""
+        out = []
+        for col in self.k.simulation.getCollisions():
+            if AV_ID in (col.collider, col.victim):
+                out.append((col.collider, col.victim, col.type))
+        return out
+
+    def highlight(self, vid: str, color: tuple[int, int, int, int]) -> None:
+        self.k.vehicle.setColor(vid, color)

@@ -1,0 +1,91 @@
+"""Plain state types shared by the loop, the methods and the planner.
+
+Coordinates are the road frame of ``sumo_net/``: x along the road (m, 0 at the
+start of both lanes), y lateral (m, main-lane centre at 0, ramp-lane centre at
+-3.5), heading in radians from +x, counter-clockwise positive. Positions are the
+centre of the FRONT BUMPER, SUMO's convention, everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """Kinematic state of one vehicle (front-bumper reference point)."""
+
+    x_m: float
+    y_m: float
+    heading_rad: float
+    speed_mps: float
+    accel_mps2: float = 0.0
+    steer_rad: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Neighbour:
+    """A surrounding vehicle as SUMO reports it."""
+
+    vid: str
+    lane: int  # 0 = ramp lane, 1 = main lane (index on the two-lane edge)
+    state: VehicleState
+    length_m: float = 4.5
+    width_m: float = 2.0
+
+    def centre_xy(self) -> tuple[float, float]:
+        """Geometric centre of the body, from the front bumper and heading."""
+        h = self.state.heading_rad
+        half = 0.5 * self.length_m
+        return self.state.x_m - half * math.cos(h), self.state.y_m - half * math.sin(h)
+
+
+@dataclass(frozen=True, slots=True)
+class Snapshot:
+    """Everything a method may read at one step.
+
+    ``fv``/``rv`` are the scenario's designated front vehicle (main lane) and
+    rear vehicle (ramp lane); ``None`` once they have left the network.
+    ``neighbours`` holds every vehicle within the sensing range, FV and RV included.
+    """
+
+    time_s: float  # simulation time
+    t_rel_s: float  # time since the AV started (its control began)
+    av: VehicleState
+    av_lane: int  # lane index the AV's centre is on (0 ramp, 1 main)
+    av_length_m: float
+    av_width_m: float
+    fv: Neighbour | None
+    rv: Neighbour | None
+    neighbours: tuple[Neighbour, ...] = field(default_factory=tuple)
+    main_speed_mps: float | None = None  # speed of the virtual main-lane vehicle (eq. 4)
+
+    def leader(self, lane: int, *, x_m: float | None = None) -> Neighbour | None:
+        """Nearest neighbour ahead of ``x_m`` (default: the AV) on ``lane``."""
+        x0 = self.av.x_m if x_m is None else x_m
+        ahead = [n for n in self.neighbours if n.lane == lane and n.state.x_m > x0]
+        return min(ahead, key=lambda n: n.state.x_m, default=None)
+
+    def follower(self, lane: int, *, x_m: float | None = None) -> Neighbour | None:
+        """Nearest neighbour behind ``x_m`` (default: the AV) on ``lane``."""
+        x0 = self.av.x_m if x_m is None else x_m
+        behind = [n for n in self.neighbours if n.lane == lane and n.state.x_m <= x0]
+        return max(behind, key=lambda n: n.state.x_m, default=None)
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """What a method asks the AV to do during the next step.
+
+    For externally driven methods the loop moves the AV to (x_m, y_m) with
+    ``heading_rad`` and reports ``speed_mps``/``accel_mps2`` to SUMO. A method that
+    lets SUMO drive (``sumo``) returns ``None`` instead of a Command.
+    """
+
+    x_m: float
+    y_m: float
+    heading_rad: float
+    speed_mps: float
+    accel_mps2: float
+    phase: str  # "ramp" | "lane_change" | "abort" | "main" | "stop"
