@@ -128,17 +128,23 @@ class PlannerConfig:
     safety_time_gap_s: float = _f(0.5, 0.0, 10.0)  # plus this times the follower's speed
     post_horizon_s: float = _f(2.0, 0.0, 30.0)  # safety checked this long after the lane change ends
     lateral_done_m: float = _f(0.1, 0.0, 2.0)  # lane change complete within this of the main-lane centre
+    post_samples: int = _f(10, 1, 1000)  # samples of the post_horizon_s safety check (the paper has none)
+    lateral_margin_m: float = _f(0.2, 0.0, 5.0)  # lateral overlap = |dy| < half-sum of widths + this; covers heading <~6 deg
+    prediction: str = _f("constant_velocity", choices=("constant_velocity", "constant_acceleration"))  # how RV/FV move (paper: unspecified)
 
 
 @dataclass(frozen=True)
 class APFConfig:
     """Artificial potential field baseline (docs/baselines.md)."""
 
-    k_lane: float = _f(0.6, 0.0, 1e6)
+    k_lane: float = _f(1.5, 0.0, 1e6)
     k_speed: float = _f(0.5, 0.0, 1e6)
     k_rep: float = _f(40.0, 0.0, 1e9)
     sigma_x_m: float = _f(12.0, 0.1, 1e3)
     sigma_y_m: float = _f(1.8, 0.1, 1e3)
+    heading_tau_s: float = _f(0.5, 0.05, 10.0)  # time constant of the heading controller
+    max_heading_rad: float = _f(0.15, 0.01, 1.0)  # steepest heading toward the target lane (~8.6 deg)
+    lateral_gain_1ps: float = _f(1.0, 0.0, 100.0)  # desired lateral speed per unit lateral force
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ and the QP (solved with OSQP, Stellato et al., Math. Prog. Comp. 2020)
                  + r_steer delta_k^2 + r_accel a_k^2
                  + r_steer_rate ((delta_k - delta_{k-1})/dt)^2 + r_jerk ((a_k - a_{k-1})/dt)^2
     s.t. linearised dynamics, |delta_k| <= delta_max, -a_dec <= a_k <= a_acc,
-         v_min <= v_k <= v_max, z_N = (x_end, y_end, 0, v_end)
+         v_min <= v_k <= v_max, z_N = (x_end, y_end, 0, v_end), u_{N-1} = 0
 
 tracks the lateral target y_end. The first reference is straight driving at
 constant acceleration (:func:`~.common.nominal_inputs`); the reference is then
@@ -57,9 +57,12 @@ class MPCConfig:
     r_steer_rate_s2prad2: float = 3.0e4  # the smoothing term: penalises steering rate (rad/s)^2
     r_jerk_s6pm2: float = 1.0
     max_iterations: int = 15  # re-linearisations
-    input_tol: float = 1e-8  # converged when no input moves more than this between iterations
-    eps_abs: float = 1e-7  # OSQP tolerances
-    eps_rel: float = 1e-7
+    input_tol: float = 1e-7  # converged when no input moves more than this between iterations
+    eps_abs: float = 1e-4  # OSQP's ADMM stops early; its polishing step then solves
+    eps_rel: float = 1e-4  # the active-set KKT system exactly (1e-6 stalls on this scaling)
+    max_admm_iterations: int = 20000
+    heading_scale_rad: float = 0.05  # variable scaling for the QP, typical magnitudes
+    steer_scale_rad: float = 0.01
 
 
 def _linearisation(step: ca.Function, n_steps: int) -> ca.Function:
@@ -116,19 +119,25 @@ def _cost(qp: _QP, spec: LaneChangeSpec, cfg: MPCConfig, dt: float) -> tuple[sp.
     return sp.triu(p, format="csc"), q
 
 
-def _dynamics(qp: _QP, z0: np.ndarray, a_k: np.ndarray, b_k: np.ndarray, c_k: np.ndarray):
-    """Equality rows z_{k+1} - A_k z_k - B_k u_k = c_k (z_0 moved to the right)."""
-    n = qp.n
-    blocks = sp.lil_matrix((qp.nz, qp.nw))
-    for k in range(n):
-        r = slice(4 * k, 4 * k + 4)
-        blocks[r, 4 * k : 4 * k + 4] = np.eye(4)
+def _dynamics(qp: _QP, a_k: np.ndarray, b_k: np.ndarray) -> sp.csc_matrix:
+    """Rows dz_{k+1} - A_k dz_k - B_k du_k = 0 on deviations from the reference (dz_0 = 0).
+
+    The reference is a rollout of the nonlinear model, so the affine term
+    F(z_ref_k, u_ref_k) - z_ref_{k+1} vanishes.
+    """
+    rows, cols, vals = [], [], []
+
+    def put(block: np.ndarray, r0: int, c0: int) -> None:
+        rr, cc = np.indices(block.shape)
+        rows.append((rr + r0).ravel()), cols.append((cc + c0).ravel()), vals.append(block.ravel())
+
+    for k in range(qp.n):
+        put(np.eye(4), 4 * k, 4 * k)
         if k:
-            blocks[r, 4 * (k - 1) : 4 * k] = -a_k[k]
-        blocks[r, qp.nz + 2 * k : qp.nz + 2 * k + 2] = -b_k[k]
-    rhs = c_k.copy()
-    rhs[0] += a_k[0] @ z0
-    return blocks.tocsc(), rhs.ravel()
+            put(-a_k[k], 4 * k, 4 * (k - 1))
+        put(-b_k[k], 4 * k, qp.nz + 2 * k)
+    data = (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols)))
+    return sp.csc_matrix(data, shape=(qp.nz, qp.nw))
 
 
 def _bounds(qp: _QP, spec: LaneChangeSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -139,7 +148,15 @@ def _bounds(qp: _QP, spec: LaneChangeSpec) -> tuple[np.ndarray, np.ndarray]:
     lo[qp.nz + 1 :: 2], hi[qp.nz + 1 :: 2] = -lim.max_decel_mps2, lim.max_accel_mps2
     last = slice(4 * (n - 1), 4 * n)
     lo[last] = hi[last] = terminal_state_vector(spec)
+    lo[-2:] = hi[-2:] = 0.0  # last input straight, constant speed: eq. 7's zero end accelerations
     return lo, hi
+
+
+def _variable_scale(qp: _QP, cfg: MPCConfig) -> np.ndarray:
+    """w = diag(scale) w_scaled: brings heading and steering to O(1) so ADMM converges."""
+    return np.concatenate(
+        [np.tile([1.0, 1.0, cfg.heading_scale_rad, 1.0], qp.n), np.tile([cfg.steer_scale_rad, 1.0], qp.n)]
+    )
 
 
 def mpc_trajectory(spec: LaneChangeSpec, *, config: MPCConfig | None = None, step_s: float = 0.05) -> Trajectory:
@@ -151,30 +168,36 @@ def mpc_trajectory(spec: LaneChangeSpec, *, config: MPCConfig | None = None, ste
         step = bicycle_step_function(wheelbase_m=spec.wheelbase_m, step_s=dt)
         lin = _linearisation(step, n)
         qp = _QP(n)
-        p, q = _cost(qp, spec, cfg, dt)
+        p_upper, q_abs = _cost(qp, spec, cfg, dt)
+        p_full = p_upper + sp.triu(p_upper, k=1).T
         lo, hi = _bounds(qp, spec)
+        d = _variable_scale(qp, cfg)
+        p_scaled = sp.triu(sp.diags(d) @ p_full @ sp.diags(d), format="csc")
         z0 = start_state_vector(spec)
         u_ref = nominal_inputs(spec, n)
+        dual = None
         for iteration in range(1, cfg.max_iterations + 1):
             z_ref = rollout(step, z0, u_ref)
-            f, a_cat, b_cat = (np.asarray(v) for v in lin(z_ref[:-1].T, u_ref.T))
+            w_ref = np.concatenate([z_ref[1:].ravel(), u_ref.ravel()])
+            _, a_cat, b_cat = (np.asarray(v) for v in lin(z_ref[:-1].T, u_ref.T))
             a_k = a_cat.reshape(4, n, 4).transpose(1, 0, 2)  # casadi map concatenates horizontally
             b_k = b_cat.reshape(4, n, 2).transpose(1, 0, 2)
-            c_k = f.T - np.einsum("kij,kj->ki", a_k, z_ref[:-1]) - np.einsum("kij,kj->ki", b_k, u_ref)
-            a_eq, b_eq = _dynamics(qp, z0, a_k, b_k, c_k)
+            a_eq = _dynamics(qp, a_k, b_k)
             solver = osqp.OSQP()
             solver.setup(
-                p, q, sp.vstack([a_eq, sp.eye(qp.nw)], format="csc"),
-                np.concatenate([b_eq, lo]), np.concatenate([b_eq, hi]),
-                verbose=False, eps_abs=cfg.eps_abs, eps_rel=cfg.eps_rel, polishing=True, max_iter=50000,
+                p_scaled, d * (q_abs + p_full @ w_ref), sp.vstack([a_eq, sp.eye(qp.nw)], format="csc") @ sp.diags(d),
+                np.concatenate([np.zeros(qp.nz), lo - w_ref]), np.concatenate([np.zeros(qp.nz), hi - w_ref]),
+                verbose=False, eps_abs=cfg.eps_abs, eps_rel=cfg.eps_rel, polishing=True, max_iter=cfg.max_admm_iterations,
             )  # fmt: skip
-            res = solver.solve()
+            if dual is not None:  # the active set barely moves between linearisations
+                solver.warm_start(x=np.zeros(qp.nw), y=dual)
+            res = solver.solve(raise_error=False)  # status checked below
             if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
                 raise TrajectoryError(f"mpc: OSQP returned '{res.info.status}' at iteration {iteration}")
-            u_new = res.x[qp.nz :].reshape(n, 2)
-            change = float(np.abs(u_new - u_ref).max())
-            u_ref = u_new
-            if change < cfg.input_tol:
+            dual = res.y
+            du = (d * res.x)[qp.nz :].reshape(n, 2)
+            u_ref = u_ref + du
+            if float(np.abs(du).max()) < cfg.input_tol:
                 break
         else:
             raise TrajectoryError(f"mpc: linearisation did not converge in {cfg.max_iterations} iterations")

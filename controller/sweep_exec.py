@@ -1,0 +1,220 @@
+"""Running sweep tasks: a local process pool or a Dask cluster behind one small interface.
+
+Both run the same module-level ``run_point``, so they write the same run directories.
+The scheduler keeps at most ``capacity + 1`` tasks in flight (each worker busy, one
+queued): that bounds what an interrupt has to cancel and what a dead worker takes down.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import time
+import uuid
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
+from concurrent.futures import wait as futures_wait
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any, Callable, Protocol
+
+from .errors import InputError
+from .sweep_worker import RunOutcome, RunTask, describe_error, record_failure
+
+RunFn = Callable[[RunTask], RunOutcome]
+WORKER_DIED = "the worker process died while running this point (killed, out of memory or a crash in SUMO)"
+
+
+class WorkerLost(Exception):
+    """The process running a task died, so the task has no outcome."""
+
+
+class Pool(Protocol):
+    def capacity(self) -> int: ...
+    def submit(self, task: RunTask) -> Any: ...
+    def wait_any(self, futures: list[Any], timeout_s: float) -> set[Any]: ...
+    def outcome(self, future: Any) -> RunOutcome: ...
+    def cancel_queued(self, futures: list[Any]) -> set[Any]: ...
+    def restart(self) -> None: ...
+    def close(self, *, terminate: bool) -> None: ...
+    def describe(self) -> dict[str, Any]: ...
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C reaches the whole process group; the parent decides what happens to running runs
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _context() -> multiprocessing.context.BaseContext:
+    # not fork: the parent may hold threads (tqdm, Dask) and libsumo state; forkserver starts
+    # workers from a clean process, and workers are reused for many runs
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+class LocalPool:
+    def __init__(self, workers: int, run_fn: RunFn) -> None:
+        self.workers = workers
+        self.run_fn = run_fn
+        self._ctx = _context()
+        self._executor = self._new_executor()
+
+    def _new_executor(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_ignore_sigint)
+
+    def capacity(self) -> int:
+        return self.workers
+
+    def submit(self, task: RunTask) -> Future:
+        return self._executor.submit(self.run_fn, task)
+
+    def wait_any(self, futures: list[Any], timeout_s: float) -> set[Any]:
+        return futures_wait(futures, timeout=timeout_s, return_when=FIRST_COMPLETED).done
+
+    def outcome(self, future: Any) -> RunOutcome:
+        try:
+            return future.result()
+        except BrokenProcessPool as exc:
+            raise WorkerLost(str(exc)) from exc
+
+    def cancel_queued(self, futures: list[Any]) -> set[Any]:
+        return {f for f in futures if f.cancel()}  # cancel() is False once a worker took it
+
+    def restart(self) -> None:
+        self._executor.shutdown(wait=True, cancel_futures=True)
+        self._executor = self._new_executor()
+
+    def close(self, *, terminate: bool) -> None:
+        if terminate:
+            kill = getattr(self._executor, "terminate_workers", None)  # Python >= 3.14
+            if kill is not None:
+                kill()
+            else:  # older Pythons have no public way to stop a worker in the middle of a task
+                for proc in list((getattr(self._executor, "_processes", None) or {}).values()):
+                    proc.terminate()
+        self._executor.shutdown(wait=True, cancel_futures=True)
+
+    def describe(self) -> dict[str, Any]:
+        return {"workers": self.workers, "scheduler": None, "start_method": self._ctx.get_start_method()}
+
+
+class DaskPool:
+    """The same tasks on a dask.distributed cluster (workers started with ``--nthreads 1``)."""
+
+    def __init__(self, address: str, run_fn: RunFn, *, connect_timeout_s: float = 10.0) -> None:
+        from distributed import Client
+
+        self.address = address
+        self.run_fn = run_fn
+        try:
+            self.client = Client(address, timeout=connect_timeout_s, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"--scheduler {address}: cannot connect ({exc or type(exc).__name__})") from None
+
+    def capacity(self) -> int:
+        return max(1, sum(self.client.nthreads().values()))  # re-read: workers may join or leave
+
+    def submit(self, task: RunTask) -> Any:
+        # a fresh key: a resumed sweep must run again, not get an earlier result back
+        return self.client.submit(self.run_fn, task, key=f"sweep-{task.run_id}-{uuid.uuid4().hex[:8]}", pure=False)
+
+    def wait_any(self, futures: list[Any], timeout_s: float) -> set[Any]:
+        from distributed import wait
+
+        try:
+            return set(wait(futures, timeout=timeout_s, return_when="FIRST_COMPLETED").done)
+        except TimeoutError:
+            return set()
+
+    def outcome(self, future: Any) -> RunOutcome:
+        return future.result()  # a KilledWorker (after Dask's own retries) is recorded by the caller
+
+    def cancel_queued(self, futures: list[Any]) -> set[Any]:
+        processing = {k for keys in self.client.processing().values() for k in keys}
+        queued = [f for f in futures if f.key not in processing]
+        if queued:
+            self.client.cancel(queued)
+        return set(queued)
+
+    def restart(self) -> None:
+        pass  # Dask replaces lost workers itself
+
+    def close(self, *, terminate: bool) -> None:
+        # a task already running on a Dask worker cannot be stopped from here; it finishes
+        # and publishes its run directory, or leaves a partial one that --resume redoes
+        self.client.close()
+
+    def describe(self) -> dict[str, Any]:
+        info = self.client.scheduler_info()
+        return {"workers": len(info.get("workers", {})), "threads": self.capacity(), "scheduler": self.address}
+
+
+class Scheduler:
+    """Feeds tasks to a pool, records every outcome, and isolates a task that kills its worker."""
+
+    def __init__(self, pool: Pool, tasks: list[RunTask], *, runs_dir: Path,
+                 on_outcome: Callable[[RunOutcome], None]) -> None:
+        self.pool = pool
+        self.queue = deque(tasks)
+        self.suspects: deque[RunTask] = deque()  # in flight when a worker died: rerun one at a time
+        self.running: dict[Any, RunTask] = {}
+        self.runs_dir = runs_dir
+        self.on_outcome = on_outcome
+        self.stopping = False
+
+    def run(self) -> None:
+        while self.queue or self.suspects or self.running:
+            self._fill()
+            self._collect(self.pool.wait_any(list(self.running), timeout_s=1.0))
+
+    def stop(self, grace_s: float) -> None:
+        """Drop what has not started; give the running runs ``grace_s`` to finish."""
+        self.stopping = True
+        self.queue.clear()
+        self.suspects.clear()
+        for f in self.pool.cancel_queued(list(self.running)):
+            self.running.pop(f, None)
+        deadline = time.monotonic() + grace_s
+        while self.running and (left := deadline - time.monotonic()) > 0:
+            self._collect(self.pool.wait_any(list(self.running), timeout_s=min(left, 0.5)))
+
+    def _fill(self) -> None:
+        if self.suspects:
+            if not self.running:
+                task = self.suspects.popleft()
+                self.running[self.pool.submit(task)] = task
+            return
+        limit = self.pool.capacity() + 1
+        while self.queue and len(self.running) < limit:
+            task = self.queue.popleft()
+            self.running[self.pool.submit(task)] = task
+
+    def _settle(self, futures: set[Any]) -> list[RunTask]:
+        """Report finished futures; return the tasks whose worker died."""
+        lost = []
+        for f in futures:
+            task = self.running.pop(f)
+            try:
+                outcome = self.pool.outcome(f)
+            except WorkerLost:
+                lost.append(task)
+                continue
+            except Exception as exc:  # the worker could not report (e.g. Dask gave up on it)
+                outcome = record_failure(self.runs_dir, task.run_id, describe_error(exc))
+            self.on_outcome(outcome)
+        return lost
+
+    def _collect(self, done: set[Any]) -> None:
+        lost = self._settle(done)
+        if not lost:
+            return
+        # a dead worker breaks the whole local pool: everything else in flight fails at once
+        while self.running:
+            lost += self._settle(self.pool.wait_any(list(self.running), timeout_s=1.0))
+        if self.stopping:
+            return  # their partial directories are redone by --resume
+        if len(lost) == 1:  # it was alone in the pool, so it is the one that killed its worker
+            self.on_outcome(record_failure(self.runs_dir, lost[0].run_id, WORKER_DIED))
+        else:
+            self.suspects.extend(lost)
+        self.pool.restart()
