@@ -27,6 +27,10 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
 def _cmd_run(a: argparse.Namespace) -> int:
     from .loop import RunSpec, run_to_dir
 
+    if a.gui:
+        from .display import require_display
+
+        require_display()  # before anything is written: bad input leaves nothing
     sc = load_scenario(a.scenario, a.overrides)
     seed = sc.run.seed if a.seed is None else a.seed
     spec = RunSpec(distance_m=a.distance, seed=seed, method=a.method, backend=a.backend)

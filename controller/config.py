@@ -88,6 +88,7 @@ class IDMConfig:
     time_headway_s: float = _f(1.2, 0.1, 5.0)
     min_gap_m: float = _f(2.0, 0.0, 20.0)
     delta: float = _f(4.0, 1.0, 10.0)
+    ramp_end_decel_mps2: float = _f(4.0, 0.1, 15.0)  # the AV keeps the ability to stop before the ramp end at this
 
 
 @dataclass(frozen=True)

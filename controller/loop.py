@@ -132,6 +132,10 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
             sim.clear_zone(lane=lane, x_m=x, half_width_m=sc.run.clear_zone_m)
         sim.add_vehicle(FV_ID, lane=MAIN_LANE, x_m=x_av + spec.distance_m, speed_mps=sc.av.fv_speed_mps, color=FV_COLOR)
         sim.add_vehicle(RV_ID, lane=RAMP_LANE, x_m=x_av - sc.av.rv_gap_m, speed_mps=sc.av.rv_speed_mps, color=RV_COLOR)
+        # The paper's RV follows the AV in the ramp lane; LC2013 would move it to the main
+        # lane at once (the ramp ends), so it is held there until the AV has left the ramp.
+        sim.hold_lane(RV_ID, True)
+        rv_held = True
         start = VehicleState(x_m=x_av, y_m=sc.road.ramp_lane_y_m, heading_rad=0.0, speed_mps=sc.av.start_speed_mps)
         sim.add_av(start, sumo_drives=method.sumo_drives)
         sim.step()
@@ -153,6 +157,10 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
             for vid in hits:
                 project_collisions.append({"t_rel_s": snap.t_rel_s, "other": vid})
             log.append(_row(snap, method, cmd_speed, hits))
+            if rv_held and (snap.av_lane == MAIN_LANE or snap.rv is None):
+                if snap.rv is not None:
+                    sim.hold_lane(RV_ID, False)
+                rv_held = False
             if on_step is not None:
                 on_step(sim, snap, method)
             if snap.av.x_m >= sc.road.main_length_m - 1.0:

@@ -32,21 +32,27 @@ a bumper-to-bumper gap below ``safety_gap_m + safety_time_gap_s * v_behind``.
 Positions are front bumpers (SUMO's convention); the small heading is ignored in
 the overlap test, the lateral margin covers it.
 
-Implementation: all M x N candidates at once. Everything that depends only on the
-configuration (sample powers, per-T polynomial tables, Q matrices, buffers) is
-built in ``__init__``; per call the samples come from two small matmuls (x(t) is
-linear in x_e(m)), the y(x) values from one batched matmul over m, and the sample
-arithmetic runs in ``sample_dtype`` (float32 by default: positions are relative
-to the start and resolve to < 0.1 mm; coefficients and losses stay float64). The
-planner keeps scratch buffers: one instance per thread.
+Implementation: all M x N candidates at once, with everything that depends only
+on the configuration built in ``__init__``. The solves are linear in the boundary
+values, so each coefficient set is a fixed basis times the per-call values:
+``alpha = (y_s, y_t, y'_s, y''_s) . A`` and ``beta = (1, v0, v1, a0) . B``. Hence the
+closed-form losses are quadratic forms in those few values with precomputed
+matrices (U_yx: 4x4 per m, U_xt: 5x5 per (m, n), the velocity term included), and
+the samples x(t_k) are linear in x_e(m) (one matmul). y(x(t_k)) needs the powers
+of u = x/x_e and one batched matmul over m. Obstacles moving at constant velocity
+are affine in time, so their dx comes out of the same matmul. The sample
+arithmetic runs in ``sample_dtype`` (float32 by default: positions are relative to
+the start and resolve to < 0.1 mm; coefficients and losses stay float64) on
+preallocated buffers laid out (sample, n, m) so the reductions over the samples
+run on contiguous rows. One planner instance per thread (it owns the buffers).
 :mod:`controller.planner_reference` is a per-candidate loop over the same
 equations, used by the tests and the benchmark.
 """
 
+
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 import math
 
 import numpy as np
@@ -54,159 +60,16 @@ from numpy.typing import NDArray
 
 from . import quintic
 from .config import PlannerConfig, VehicleConfig
-from .prediction import Prediction, predict
+from .plan import (REASONS, RISK_MIN_DISTANCE, CandidateTable, ClusterGrid, Plan, QuinticTrajectory,
+                   abort_trajectory, gap_conflict, remainder_is_safe, risk_term)
+from .prediction import predict
 from .state import Neighbour, VehicleState
-from .vehicle import Limits, motion_along_path, steer_from_curvature, xt_start, yx_start
+from .vehicle import Limits, xt_start, yx_start
 
-REASONS = ("ok", "x_limit", "speed", "accel", "curvature", "lat_accel", "collision")
-RISK_MIN_DISTANCE = 1e-6  # clip of d in 1/(1 - exp(-d)): the term is then <= ~1e6
+__all__ = ["ArrowClusterPlanner", "CandidateTable", "ClusterGrid", "Plan", "QuinticTrajectory", "REASONS",
+           "RISK_MIN_DISTANCE", "abort_trajectory", "gap_conflict", "remainder_is_safe", "risk_term"]
 
-
-def risk_term(d: NDArray[np.float64] | float) -> NDArray[np.float64]:
-    """``1 / (1 - exp(-d))`` of eq. 11 with d clipped at :data:`RISK_MIN_DISTANCE`."""
-    return 1.0 / -np.expm1(-np.maximum(d, RISK_MIN_DISTANCE))
-
-
-@dataclass(frozen=True)
-class ClusterGrid:
-    """The sampling of eqs 5-6 and the sample times, shared with the reference loop."""
-
-    x_end_m: NDArray[np.float64]  # (M,) end distance x_e from the start
-    t_end_s: NDArray[np.float64]  # (N,) duration T
-    s: NDArray[np.float64]  # (K,) normalised risk/feasibility sample times in [0, 1]
-    post_tau_s: NDArray[np.float64]  # (P,) times after T of the post-horizon check
-
-    @classmethod
-    def from_config(cls, cfg: PlannerConfig) -> "ClusterGrid":
-        post = (np.arange(1, cfg.post_samples + 1) / cfg.post_samples * cfg.post_horizon_s
-                if cfg.post_horizon_s > 0 else np.zeros(0))
-        return cls(
-            x_end_m=np.linspace(cfg.d_min_m, cfg.d_max_m, cfg.num_d),
-            t_end_s=np.linspace(cfg.t_min_s, cfg.t_max_s, cfg.num_t),
-            s=np.linspace(0.0, 1.0, cfg.risk_samples),
-            post_tau_s=post,
-        )
-
-
-@dataclass(frozen=True)
-class QuinticTrajectory:
-    """One candidate: y(x - x0) with coefficients ``a`` and x(t - t0) - x0 with ``b``."""
-
-    x0_m: float
-    t0_s: float
-    a: NDArray[np.float64]  # (6,) ascending in x - x0
-    b: NDArray[np.float64]  # (6,) ascending in t - t0; b[0] = 0
-    x_end_m: float  # x_e, relative to x0
-    t_end_s: float  # T, duration
-    v_end_mps: float  # speed kept after T (v_comfort)
-    wheelbase_m: float
-
-    def sample(self, t_rel_s: float) -> VehicleState:
-        """State at ``t_rel_s`` after t0 (clamped at 0). Beyond T: the end state moving at v_end.
-
-        Heading atan(y'); speed ``x' sqrt(1 + y'^2)`` (the path speed; signed like x');
-        accel its time derivative; steer ``atan(L kappa)``.
-        """
-        t = max(float(t_rel_s), 0.0)
-        if t >= self.t_end_s:
-            y_end = float(quintic.evaluate(self.a, self.x_end_m))
-            return VehicleState(x_m=self.x0_m + self.x_end_m + self.v_end_mps * (t - self.t_end_s),
-                                y_m=y_end, heading_rad=0.0, speed_mps=self.v_end_mps)
-        xr = float(quintic.evaluate(self.b, t))
-        xd, xdd = (float(quintic.evaluate(self.b, t, order=r)) for r in (1, 2))
-        y, yp, ypp = (float(quintic.evaluate(self.a, xr, order=r)) for r in (0, 1, 2))
-        v, acc, kappa = motion_along_path(x_dot_mps=xd, x_ddot_mps2=xdd, slope=yp, slope_dx_per_m=ypp)
-        return VehicleState(x_m=self.x0_m + xr, y_m=y, heading_rad=math.atan(yp), speed_mps=float(v),
-                            accel_mps2=float(acc),
-                            steer_rad=float(steer_from_curvature(kappa, wheelbase_m=self.wheelbase_m)))
-
-    @property
-    def t_end_abs_s(self) -> float:
-        return self.t0_s + self.t_end_s
-
-
-@dataclass(frozen=True)
-class CandidateTable:
-    """Every candidate of one plan, flattened row-major over (m, n): index = m * N + n."""
-
-    m: NDArray[np.int64]
-    n: NDArray[np.int64]
-    x_end_m: NDArray[np.float64]
-    t_end_s: NDArray[np.float64]
-    U_yx: NDArray[np.float64]
-    U_xt: NDArray[np.float64]
-    U_risk: NDArray[np.float64]
-    U_total: NDArray[np.float64]
-    feasible: NDArray[np.bool_]
-    reason: NDArray[np.int8]  # index into REASONS
-    shape: tuple[int, int]  # (M, N)
-    x0_m: float
-    t0_s: float
-    yx_coeffs: NDArray[np.float64] = field(repr=False)  # (M, 6) a(m), ascending in x - x0
-    xt_coeffs: NDArray[np.float64] = field(repr=False)  # (M*N, 6) b(m, n), ascending in t - t0
-
-    COLUMNS = ("m", "n", "x_end_m", "t_end_s", "U_yx", "U_xt", "U_risk", "U_total", "feasible", "reason")
-
-    def grid(self, name: str) -> NDArray:
-        """A column as an (M, N) array (loss landscapes, Fig. 3)."""
-        return getattr(self, name).reshape(self.shape)
-
-    def to_frame(self):
-        """All candidates as a pandas DataFrame (reason as its name)."""
-        import pandas as pd  # lazy: the planner core does not need pandas
-
-        data = {c: getattr(self, c) for c in self.COLUMNS}
-        data["reason"] = pd.Categorical.from_codes(self.reason, categories=list(REASONS))
-        return pd.DataFrame(data)
-
-
-@dataclass(frozen=True)
-class Plan:
-    """Result of :meth:`ArrowClusterPlanner.plan`."""
-
-    ok: bool
-    chosen: int | None  # index into the candidate table, None when nothing is feasible
-    trajectory: QuinticTrajectory | None
-    candidates: CandidateTable
-    reasons: dict[str, int]  # candidates per reason code (sums to M * N)
-
-    @property
-    def losses(self) -> dict[str, float]:
-        """Loss terms of the chosen candidate (empty when not ok)."""
-        if self.chosen is None:
-            return {}
-        c = self.candidates
-        return {k: float(getattr(c, k)[self.chosen]) for k in ("U_yx", "U_xt", "U_risk", "U_total")}
-
-    def candidate_paths(self, num_points: int = 50) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(x, y), each (M, N, num_points): every candidate sampled uniformly over its T."""
-        c = self.candidates
-        mm, nn = c.shape
-        t = c.t_end_s.reshape(mm, nn, 1) * np.linspace(0.0, 1.0, num_points)
-        xr = quintic.evaluate(c.xt_coeffs.reshape(mm, nn, 1, 6), t)
-        y = quintic.evaluate(c.yx_coeffs[:, None, None, :], xr)
-        return c.x0_m + xr, y
-
-
-def abort_trajectory(start: VehicleState, *, y_ramp_m: float, vehicle: VehicleConfig, duration_s: float,
-                     end_speed_mps: float | None = None, t_now_s: float = 0.0) -> QuinticTrajectory:
-    """A quintic from ``start`` back to the ramp-lane centre (y_ramp, level) in ``duration_s``.
-
-    Same boundary conditions as eq. 7 with y_target = y_ramp; the x-t end speed is
-    ``end_speed_mps`` (default: the current longitudinal speed) and the end distance
-    the one a linear speed change covers, ``T (x'_s + v_end) / 2`` (at least 1 m),
-    which keeps x(t) close to a constant acceleration. No safety check: prefer
-    ``planner.plan(start, y_target_m=y_ramp, ...)`` and use this as the fallback.
-    """
-    L = vehicle.wheelbase_m
-    y0, yp0, ypp0 = yx_start(start, wheelbase_m=L)
-    _, xd0, xdd0 = xt_start(start, wheelbase_m=L)
-    v_end = xd0 if end_speed_mps is None else end_speed_mps
-    x_end = max(duration_s * (xd0 + v_end) / 2.0, 1.0)
-    a = quintic.solve(p0=y0, v0=yp0, a0=ypp0, p1=y_ramp_m, v1=0.0, a1=0.0, T=x_end)
-    b = quintic.solve(p0=0.0, v0=xd0, a0=xdd0, p1=x_end, v1=v_end, a1=0.0, T=duration_s)
-    return QuinticTrajectory(x0_m=start.x_m, t0_s=t_now_s, a=a, b=b, x_end_m=x_end, t_end_s=duration_s,
-                             v_end_mps=v_end, wheelbase_m=L)
+_MOTION = ("speed", "accel", "curvature", "lat_accel")  # rows of the motion buffer, in REASONS order
 
 
 def _unit_basis(**nonzero: float) -> NDArray[np.float64]:
@@ -215,10 +78,19 @@ def _unit_basis(**nonzero: float) -> NDArray[np.float64]:
     return quintic.solve_unit(**args)
 
 
+def _quadratic_forms(basis: NDArray[np.float64], weights: NDArray[np.float64]) -> NDArray[np.float64]:
+    """G[..., i, j] = sum_r weights[r, ...] basis_i Q_r(1) basis_j, r = 1, 2, 3.
+
+    ``basis`` (V, ..., 6) holds normalised coefficients per boundary value; the
+    squared-derivative integral of ``sum_i c_i basis_i`` is then ``c^T G c``.
+    """
+    q = np.stack([quintic.q_matrix(1.0, r) for r in (1, 2, 3)])
+    g = np.einsum("i...a,rab,j...b->r...ij", basis, q, basis)
+    return np.einsum("r...,r...ij->...ij", weights, g)
+
+
 class ArrowClusterPlanner:
     """Vectorised arrow cluster (eqs 5-11); see the module docstring."""
-
-    _MOTION = ("speed", "curvature", "lat_accel", "accel")  # rows of the motion buffer
 
     def __init__(self, planner: PlannerConfig, vehicle: VehicleConfig, *,
                  sample_dtype: type = np.float32) -> None:
@@ -227,75 +99,99 @@ class ArrowClusterPlanner:
         self.cfg, self.vehicle = planner, vehicle
         self.grid = g = ClusterGrid.from_config(planner)
         self.limits = Limits.from_config(vehicle)
-        self._bounds = self.limits.bounds()
-        self._codes = np.arange(1, len(REASONS), dtype=np.int8)
-        self._dt = np.dtype(sample_dtype)
-        M, N, K = g.x_end_m.size, g.t_end_s.size, g.s.size
-        self._shape = (M, N)
+        bounds = self.limits.bounds()
+        self._lo = np.array([bounds[r][0] for r in _MOTION])[:, None, None]
+        self._hi = np.array([bounds[r][1] for r in _MOTION])[:, None, None]
+        dt = self._dt = np.dtype(sample_dtype)
         xe, T, s = g.x_end_m, g.t_end_s, g.s
-        # Risk metric p1 dy^2 + p2 dx^2 computed as scaled coordinates dx~^2 + dy~^2
-        # (a zero weight keeps scale 1 and drops the term; the gap tests use the scale too).
+        M, N, K, P = xe.size, T.size, s.size, g.post_tau_s.size
+        self._shape = (M, N)
+        self._kx = kx = K + P  # x rows: the K samples, then P post-horizon samples
+        # Risk metric p1 dy^2 + p2 dx^2 as scaled coordinates dx~^2 + dy~^2 (a zero
+        # weight keeps scale 1 and drops the term; the gap tests use the same scale).
         self._use_x, self._use_y = planner.p2 > 0, planner.p1 > 0
-        self._sx = math.sqrt(planner.p2) if self._use_x else 1.0
-        self._sy = math.sqrt(planner.p1) if self._use_y else 1.0
+        sx = self._sx = math.sqrt(planner.p2) if self._use_x else 1.0
+        sy = self._sy = math.sqrt(planner.p1) if self._use_y else 1.0
 
-        # The solve is linear in the boundary values: with E_* the unit solutions,
-        # y-x (normalised in u = (x - x_s)/x_e): alpha = y_s E_p0 + y_t E_h + y'_s x_e E_v + y''_s x_e^2 E_a
-        e_p0, e_h = _unit_basis(p0=1.0), _unit_basis(p1=1.0)
-        e_v, e_a = _unit_basis(v0=1.0), _unit_basis(a0=1.0)
-        self._alpha_basis = np.stack([np.broadcast_to(e_p0, (M, 6)), np.broadcast_to(e_h, (M, 6)),
-                                      xe[:, None] * e_v, (xe ** 2)[:, None] * e_a]).reshape(4, -1)
-        # x-t: beta(m, n) = x_e E_h + T (v0 E_v0 + v1 E_v1) + a0 T^2 E_a0  (p0 = 0, a1 = 0)
-        e_v1 = _unit_basis(v1=1.0)
-        self._beta_basis = np.stack([
-            np.broadcast_to(xe[:, None, None] * e_h, (M, N, 6)),
-            np.broadcast_to(T[None, :, None] * e_v, (M, N, 6)),
-            np.broadcast_to(T[None, :, None] * e_v1, (M, N, 6)),
-            np.broadcast_to((T ** 2)[None, :, None] * e_a, (M, N, 6)),
-        ]).reshape(4, -1)
+        # --- coefficient bases (E_* = unit solutions of the normalised solve)
+        e_p0, e_p1 = _unit_basis(p0=1.0), _unit_basis(p1=1.0)
+        e_v0, e_a0, e_v1 = _unit_basis(v0=1.0), _unit_basis(a0=1.0), _unit_basis(v1=1.0)
+        # y-x in u = (x - x_s)/x_e, values (y_s, y_t, y'_s, y''_s): slope scales by x_e, curvature by x_e^2
+        a_basis = np.stack([np.broadcast_to(e_p0, (M, 6)), np.broadcast_to(e_p1, (M, 6)),
+                            xe[:, None] * e_v0, (xe ** 2)[:, None] * e_a0])  # (4, M, 6)
+        # x-t in s = t/T, values (1, v0, v1, a0): beta = x_e E_p1 + T v0 E_v0 + T v1 E_v1 + T^2 a0 E_a0
+        b_basis = np.stack([np.broadcast_to(xe[:, None, None] * e_p1, (M, N, 6)),
+                            np.broadcast_to(T[None, :, None] * e_v0, (M, N, 6)),
+                            np.broadcast_to(T[None, :, None] * e_v1, (M, N, 6)),
+                            np.broadcast_to((T ** 2)[None, :, None] * e_a0, (M, N, 6))])  # (4, M, N, 6)
+        j = np.arange(6.0)
+        self._a_table = (a_basis * xe[:, None] ** -j).reshape(4, -1)  # un-normalised a(m) for the table
+        self._b_table = (b_basis * T[None, :, None] ** -j).reshape(4, -1)  # un-normalised b(m, n)
 
-        # Sample tables. x_r(s) / T^r-scaled derivatives at s_k, for r = 0, 1, 2:
-        # x^(r)[k, n, m] = x_e[m] * H_r[k, n] + F_r[k, n], with F_r linear in (v0, v1, a0).
-        pw = [np.stack([quintic.evaluate(np.eye(6)[j], s, order=r) for j in range(6)], axis=-1) for r in range(3)]
-        tinv = [T ** -r for r in range(3)]  # d^r/dt^r = T^-r d^r/ds^r
-        scale = [self._sx, 1.0, 1.0]  # x itself is kept in risk-scaled units
-        h_tab = np.stack([scale[r] * np.outer(pw[r] @ e_h, tinv[r]) for r in range(3)])  # (3, K, N)
-        f_tab = np.stack([  # (3 inputs, 3 orders, K, N)
-            np.stack([scale[r] * np.outer(pw[r] @ e, T ** p * tinv[r]) for r in range(3)])
-            for e, p in ((e_v, 1), (e_v1, 1), (e_a, 2))])
-        dt = self._dt
-        self._lhs = np.empty((2, 3 * K * N), dtype=dt)  # rows: H (fixed), F (per call)
-        self._lhs[0] = h_tab.reshape(-1)
-        self._f_tab = f_tab.reshape(3, -1).astype(dt)
-        self._c_x = np.stack([xe, np.ones(M)]).astype(dt)  # (2, M): x_e * H + 1 * F
-        # u = x / x_e = (H_0 + F_0 / x_e) / s_x, as an (M, 2) left factor
-        self._c_u = np.stack([np.full(M, 1.0 / self._sx), 1.0 / (self._sx * xe)], axis=1).astype(dt)
-        # y, y', y'' from alpha: rows alpha D_r scaled by (s_y, 1/x_e, 1/x_e^2); columns in
-        # the power order of the buffer below, [u, u^2, u^3, u^4, u^5, 1].
+        # --- losses (eqs 10-11) as quadratic forms: int_0^D (p^(r))^2 = D^(1-2r) beta^T Q_r(1) beta
+        r_pow = np.array([1.0, 3.0, 5.0])
+        w_yx = np.array([planner.w_yx_1, planner.w_yx_2, planner.w_yx_3])
+        self._g_yx = _quadratic_forms(a_basis, w_yx[:, None] / xe[None, :] ** r_pow[:, None]).reshape(M, 16)
+        w_xt = np.array([planner.w_xt_1, planner.w_xt_2, planner.w_xt_3])
+        w_xt_mn = np.broadcast_to((w_xt[:, None] / T[None, :] ** r_pow[:, None])[:, None, :], (3, M, N))
+        g_xt = np.zeros((M, N, 5, 5))
+        g_xt[..., :4, :4] = _quadratic_forms(b_basis, w_xt_mn)
+        # int (x' - V)^2 = int x'^2 - 2 V x_e + V^2 T: cross terms of (1, V), value 5 = V_des
+        g_xt[..., 0, 4] = g_xt[..., 4, 0] = -planner.w_xt_1 * xe[:, None]
+        g_xt[..., 4, 4] = planner.w_xt_1 * T[None, :]
+        self._g_xt = g_xt.reshape(M * N, 25)  # U = G . vec(c c^T)
+
+        # --- sample tables: x^(r)[k, n, m] = x_e[m] H_r[k, n] + F_r[k, n], F_r linear in (v0, v1, a0)
+        # (d^r/dt^r = T^-r d^r/ds^r); x in risk-scaled units with P post rows x_e + v1 tau_p.
+        pw = [np.stack([quintic.evaluate(np.eye(6)[i], s, order=r) for i in range(6)], axis=-1) for r in range(3)]
+        scale = [sx, 1.0, 1.0]
+        h_rows = [scale[r] * np.outer(pw[r] @ e_p1, T ** -r) for r in range(3)]
+        f_rows = [[scale[r] * np.outer(pw[r] @ e, T ** (p - r)) for r in range(3)]
+                  for e, p in ((e_v0, 1), (e_v1, 1), (e_a0, 2))]
+        post_f = np.zeros((3, P, N))
+        post_f[1] = sx * g.post_tau_s[:, None]  # v1 tau_p
+        n_x = kx * N
+        # rows of the left factor: H, F (per call), t and 1 (obstacle motion, x part only)
+        self._lhs = np.zeros((4, n_x + 2 * K * N), dtype=dt)
+        self._lhs[0] = np.concatenate([h_rows[0].ravel(), np.full(P * N, sx), h_rows[1].ravel(), h_rows[2].ravel()])
+        self._pred_times = np.concatenate([np.outer(s, T), T[None, :] + g.post_tau_s[:, None]])  # (kx, N)
+        self._lhs[2, :n_x] = self._pred_times.ravel()
+        self._lhs[3, :n_x] = 1.0
+        self._f_tab = np.stack([np.concatenate([f[0].ravel(), post_f[i].ravel(), f[1].ravel(), f[2].ravel()])
+                                for i, f in enumerate(f_rows)]).astype(dt)
+        self._c_x = np.stack([xe, np.ones(M)]).astype(dt)  # (2, M): x_e H + F
+        self._c_u = np.stack([np.full(M, 1.0 / sx), 1.0 / (sx * xe)], axis=1).astype(dt)  # u = (H_0 + F_0/x_e)/s_x
+        # y~, y', y'' rows per m: alpha D_r scaled by (s_y, 1/x_e, 1/x_e^2), columns in the power
+        # order of the buffer, [u, u^2, u^3, u^4, u^5, 1]; linear in (y_s, y_t, y'_s, y''_s)
         perm = [1, 2, 3, 4, 5, 0]
-        self._d_cat = np.concatenate([quintic.derivative_matrix(r)[:, perm] for r in range(3)], axis=1)
-        self._y_scale = np.stack([np.full(M, self._sy), 1.0 / xe, 1.0 / xe ** 2], axis=1)[:, :, None]
-        self._q_unit = np.stack([quintic.q_matrix(1.0, r) for r in (1, 2, 3)])  # (3, 6, 6)
+        d_cat = np.stack([quintic.derivative_matrix(r)[:, perm] for r in range(3)])  # (3, 6, 6)
+        y_scale = np.stack([np.full(M, sy), 1.0 / xe, 1.0 / xe ** 2], axis=1)  # (M, 3)
+        self._y_tab = (np.einsum("vmi,rij->vmrj", a_basis, d_cat) * y_scale[None, :, :, None]).reshape(4, -1).astype(dt)
 
-        # Buffers (sample layout (K, N, M): reductions over K run on contiguous rows).
-        self._z = np.empty((3, K, N, M), dtype=dt)  # x~ (scaled), x', x''
-        self._pow = np.empty((6, M, K * N), dtype=dt)
+        # --- buffers, sample layout (k, n, m). Buffers that are dead by the time the next
+        # stage starts are reused (the working set then stays near the L2 cache size):
+        # pow (u powers) -> mot (motion), y_mk (y per m) -> q, r, t -> -t_gap v.
+        E = K * N * M
+        self._z = np.empty((n_x + 2 * K * N, M), dtype=dt)
+        self._x = self._z[:n_x].reshape(kx, N, M)  # x~: scaled, relative to x_s
+        self._xd_xdd = self._z[n_x:].reshape(2, K, N, M)
+        self._pow = np.empty((6, M, K * N), dtype=dt)  # u^1..u^5, 1
         self._pow[5] = 1.0
+        self._mot = self._pow[:4].reshape(4, K, N, M)  # rows of _MOTION: v, a_t, kappa, a_lat
         self._y_mk = np.empty((M, 3, K * N), dtype=dt)
-        self._y = np.empty((3, K, N, M), dtype=dt)  # y~ (scaled), y', y''
-        self._q = np.empty((K, N, M), dtype=dt)
-        self._r = np.empty((K, N, M), dtype=dt)
-        self._t = np.empty((K, N, M), dtype=dt)
-        self._mot = np.empty((4, K, N, M), dtype=dt)  # v, kappa, a_lat, a_t
-        self._neg_tv = np.empty((K, N, M), dtype=dt)
+        flat = self._y_mk.reshape(-1)
+        self._q, self._r, self._t = (flat[i * E:(i + 1) * E].reshape(K, N, M) for i in range(3))
+        self._neg_tv = flat[: kx * N * M].reshape(kx, N, M)  # -s_x t_gap v_AV (after the motion stage)
+        self._neg_tv_post = -sx * planner.safety_time_gap_s * planner.v_comfort_mps
+        self._ys = np.empty((kx, N, M), dtype=dt)  # y~, post rows = y_target
+        self._yd = np.empty((2, K, N, M), dtype=dt)  # y', y''
+
+        self._fails = np.empty((len(REASONS), N, M), dtype=bool)  # REASONS[1:] rows, then "ok" = True
+        self._fails[-1] = True
+        self._fail_tmp = np.empty((4, N, M), dtype=bool)
+        self._code_of_row = np.array(list(range(1, len(REASONS))) + [0], dtype=np.int8)
         self._obs_cap = 0
         self._grow(4)
-        # post-horizon AV positions (scaled), relative to the start: x_e + v_c tau
-        self._post_x = (self._sx * (xe[None, None, :] + planner.v_comfort_mps * g.post_tau_s[:, None, None])).astype(dt)
-        # sample times t_k = T_n s_k for the prediction, and T_n + tau_p after the end
-        self._times = np.outer(s, T)  # (K, N)
-        self._post_times = T[None, :] + g.post_tau_s[:, None]  # (P, N)
-        self._pred_times = np.concatenate([self._times, self._post_times], axis=0)
         mi, ni = np.meshgrid(np.arange(M), np.arange(N), indexing="ij")
         self._m_idx, self._n_idx = mi.ravel(), ni.ravel()
         self._xe_col, self._t_col = xe[mi].ravel(), T[ni].ravel()
@@ -306,166 +202,173 @@ class ArrowClusterPlanner:
         """(Re)allocate the per-obstacle buffers for at least ``count`` obstacles."""
         if count <= self._obs_cap:
             return
-        K, N, M = self._q.shape
-        shape = (count, K, N, M)
-        self._dx = np.empty(shape, dtype=self._dt)
-        self._dy = np.empty(shape, dtype=self._dt)
-        self._d = np.empty(shape, dtype=self._dt)
-        self._b1 = np.empty(shape, dtype=bool)
-        self._b2 = np.empty(shape, dtype=bool)
+        _, N, M = self._ys.shape
+        shape = (count, self._kx, N, M)
+        self._dx, self._dy = (np.empty(shape, dtype=self._dt) for _ in range(2))
+        self._b1, self._b2 = (np.empty(shape, dtype=bool) for _ in range(2))
+        self._obs_rhs = np.empty((count, 4, M), dtype=self._dt)  # (x_e, 1, -vx~, rear~ - x~0) per obstacle
+        self._obs_rhs[:, :2] = self._c_x
         self._obs_cap = count
 
-    # ------------------------------------------------------------------ plan
     def plan(self, start: VehicleState, *, y_target_m: float, x_limit_m: float, obstacles: Sequence[Neighbour],
              desired_speed_mps: float, t_now_s: float = 0.0) -> Plan:
         """Build, score and check all M x N candidates from ``start``; pick the cheapest feasible.
 
-        ``x_limit_m``: absolute x the manoeuvre must end by (x_s + x_e <= x_limit).
+        ``x_limit_m``: absolute x the manoeuvre must end by (x_s + x_e <= x_limit; ``inf``: no limit).
         ``obstacles``: every vehicle to avoid (FV, RV, leaders ...), predicted over the horizon.
         """
         vals = (start.x_m, start.y_m, start.heading_rad, start.speed_mps, start.accel_mps2, start.steer_rad,
-                y_target_m, x_limit_m, desired_speed_mps, t_now_s)
-        if not all(math.isfinite(v) for v in vals):
-            raise ValueError("plan: start state and arguments must be finite")
-        cfg, L = self.cfg, self.vehicle.wheelbase_m
+                y_target_m, desired_speed_mps, t_now_s)
+        if not all(math.isfinite(v) for v in vals) or math.isnan(x_limit_m):
+            raise ValueError("plan: start state and arguments must be finite (x_limit_m may be inf)")
+        cfg, dt = self.cfg, self._dt
         M, N = self._shape
-        xe, T = self.grid.x_end_m, self.grid.t_end_s
-        y_s, yp_s, ypp_s = yx_start(start, wheelbase_m=L)
-        _, v0, a0 = xt_start(start, wheelbase_m=L)
-        v1 = cfg.v_comfort_mps
-
-        # coefficients (float64): alpha (M, 6) in u, beta (M, N, 6) in s = t/T
-        alpha = np.dot([y_s, y_target_m, yp_s, ypp_s], self._alpha_basis).reshape(M, 6)
-        beta = np.dot([1.0, v0, v1, a0], self._beta_basis).reshape(M, N, 6)
-
-        # samples: x~, x', x'' in (K, N, M); u in (M, K*N); then y~, y', y''
-        np.matmul(np.array([v0, v1, a0], dtype=self._dt), self._f_tab, out=self._lhs[1])
-        np.matmul(self._lhs.T, self._c_x, out=self._z.reshape(-1, M))
-        np.matmul(self._c_u, self._lhs[:, : self._pow.shape[2]], out=self._pow[0])
-        p = self._pow
-        np.multiply(p[0], p[0], out=p[1])
-        np.multiply(p[1], p[0], out=p[2])
-        np.multiply(p[1], p[1], out=p[3])
-        np.multiply(p[3], p[0], out=p[4])
-        a3 = ((alpha @ self._d_cat).reshape(M, 3, 6) * self._y_scale).astype(self._dt)
-        np.matmul(a3, p.transpose(1, 0, 2), out=self._y_mk)
         K = self._q.shape[0]
-        np.copyto(self._y, self._y_mk.reshape(M, 3, K, N).transpose(1, 2, 3, 0))
+        c_y = yx_start(start, wheelbase_m=self.vehicle.wheelbase_m)
+        c_y = (c_y[0], y_target_m, c_y[1], c_y[2])  # (y_s, y_t, y'_s, y''_s)
+        _, v0, a0 = xt_start(start, wheelbase_m=self.vehicle.wheelbase_m)
+        c_x = (1.0, v0, cfg.v_comfort_mps, a0, desired_speed_mps)  # (1, v0, v1, a0, V_des)
 
-        feas_max, feas_min = self._motion()
+        # samples: x~, x', x'' (k, n, m); u = x / x_e (m, k n) and its powers; y~, y', y''
+        np.matmul(np.array(c_x[1:4], dtype=dt), self._f_tab, out=self._lhs[1])
+        np.matmul(self._lhs[:2].T, self._c_x, out=self._z)
+        p = self._pow
+        np.matmul(self._c_u, self._lhs[:2, : K * N], out=p[0])
+        np.multiply(p[0], p[0], out=p[1])
+        np.multiply(p[1], p[0:2], out=p[2:4])  # u^3, u^4
+        np.multiply(p[3], p[0], out=p[4])
+        a3 = np.dot(np.array(c_y, dtype=dt), self._y_tab).reshape(M, 3, 6)
+        np.matmul(a3, p.transpose(1, 0, 2), out=self._y_mk)
+        y_mk = self._y_mk.reshape(M, 3, K, N)
+        np.copyto(self._ys[:K], y_mk[:, 0].transpose(1, 2, 0))
+        np.copyto(self._yd, y_mk[:, 1:].transpose(1, 2, 3, 0))
+        self._ys[K:] = self._sy * y_target_m
+
+        mot_max, mot_min = self._motion()
         collision, d_min = self._traffic(start, y_target_m, obstacles)
 
-        # losses (float64, (M, N))
-        qa = np.einsum("mi,rij,mj->rm", alpha, self._q_unit, alpha)  # int over u in [0,1]
-        u_yx = (cfg.w_yx_1 * qa[0] / xe + cfg.w_yx_2 * qa[1] / xe ** 3 + cfg.w_yx_3 * qa[2] / xe ** 5)
-        qb = np.einsum("mni,rij,mnj->rmn", beta, self._q_unit, beta)
-        vd = desired_speed_mps
-        u_xt = (cfg.w_xt_1 * (qb[0] / T - 2.0 * vd * xe[:, None] + vd * vd * T)
-                + cfg.w_xt_2 * qb[1] / T ** 3 + cfg.w_xt_3 * qb[2] / T ** 5)
+        # losses: closed-form quadratic forms (float64), (M, N)
+        cy, cx = np.asarray(c_y), np.asarray(c_x)
+        u_yx = self._g_yx @ np.outer(cy, cy).ravel()
+        u_xt = (self._g_xt @ np.outer(cx, cx).ravel()).reshape(M, N)
         u_risk = risk_term(d_min.astype(float)).sum(axis=0).T if d_min is not None else np.zeros((M, N))
-        u_total = cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk
 
-        fails = {"x_limit": np.broadcast_to((start.x_m + xe > x_limit_m)[:, None], (M, N)),
-                 "collision": collision.T}
-        for i, name in enumerate(self._MOTION):
-            lo, hi = self._bounds[name]
-            fails[name] = ((feas_min[i] < lo) | (feas_max[i] > hi)).T
-        reason = np.select([fails[r] for r in REASONS[1:]], self._codes, 0).astype(np.int8).ravel()
-        return self._result(start, t_now_s, alpha, beta, u_yx, u_xt, u_risk, u_total, reason)
+        # one reason per candidate: the first failing row (REASONS order), "ok" when none
+        fails = self._fails
+        fails[0] = (start.x_m + self.grid.x_end_m > x_limit_m)[None, :]
+        np.less(mot_min, self._lo, out=fails[1:5])
+        np.greater(mot_max, self._hi, out=self._fail_tmp)
+        fails[1:5] |= self._fail_tmp
+        fails[5] = False if collision is None else collision
+        reason = self._code_of_row[fails.argmax(axis=0).T.ravel()]
+        return self._result(start, t_now_s, np.asarray(c_y), cx[:4], u_yx, u_xt, u_risk, reason)
+
+    def is_safe(self, trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour]) -> bool:
+        """Whether the rest of an accepted plan still keeps the collision rule (see
+        :func:`controller.plan.remainder_is_safe`); the loop replans when it does not."""
+        return remainder_is_safe(trajectory, t_from_s=t_from_s, obstacles=obstacles, planner=self.cfg,
+                                 vehicle=self.vehicle)
 
     def _motion(self) -> tuple[NDArray, NDArray]:
-        """Speed, curvature, lateral and tangential acceleration at the samples; max/min over K.
+        """Speed, tangential accel, curvature and lateral accel at the samples; max/min over them.
 
-        Same formulas as :func:`controller.vehicle.motion_along_path`, in place.
+        The formulas of :func:`controller.vehicle.motion_along_path`, in place.
         """
-        xd, xdd = self._z[1], self._z[2]
-        yp, ypp = self._y[1], self._y[2]
+        yp, ypp = self._yd
         q, r, t = self._q, self._r, self._t
-        v, kap, alat, at = self._mot
+        v, at, kap, alat = self._mot
         np.multiply(yp, yp, out=q)
         q += 1.0
         np.sqrt(q, out=r)
-        np.multiply(xd, r, out=v)
+        np.multiply(self._xd_xdd, r, out=self._mot[:2])  # v = x' r and the x'' r part of a_t
         np.multiply(q, r, out=t)
         np.divide(ypp, t, out=kap)
         np.multiply(v, v, out=t)
         np.multiply(t, kap, out=alat)
-        np.multiply(xdd, r, out=at)
         np.multiply(alat, yp, out=t)
         at += t
         return self._mot.max(axis=1), self._mot.min(axis=1)  # (4, N, M)
 
     def _traffic(self, start: VehicleState, y_target_m: float,
-                 obstacles: Sequence[Neighbour]) -> tuple[NDArray[np.bool_], NDArray | None]:
+                 obstacles: Sequence[Neighbour]) -> tuple[NDArray[np.bool_] | None, NDArray | None]:
         """Collision flags (N, M) and risk distances d_i (O, N, M) against the predicted obstacles."""
-        K, N, M = self._q.shape
         O = len(obstacles)
         if O == 0:
-            return np.zeros((N, M), dtype=bool), None
-        cfg, veh = self.cfg, self.vehicle
+            return None, None
+        K, N, M = self._q.shape
+        kx, cfg, veh, dt = self._kx, self.cfg, self.vehicle, self._dt
+        sx, sy, tg = self._sx, self._sy, cfg.safety_time_gap_s
         self._grow(O)
-        sx, sy, dt = self._sx, self._sy, self._dt
-        pred: Prediction = predict(obstacles, self._pred_times, model=cfg.prediction)
-        xo = sx * (pred.x_m - start.x_m)  # (O, K + P, N), scaled, relative to the start
-        yo, vo = pred.y_m, pred.speed_mps
+        st = np.array([(o.state.x_m, o.state.y_m, o.state.heading_rad, o.state.speed_mps, o.length_m, o.width_m)
+                       for o in obstacles], dtype=float)
+        x0, y0, h, v, length, width = st.T
         col = (O, 1, 1, 1)
-        half_w = 0.5 * (veh.width_m + pred.width_m) + cfg.lateral_margin_m  # (O,)
-        # gap rule: violation if -(L_o + gap + tg v_av) < dx < L_av + gap + tg v_o (front bumpers)
-        hi = sx * (veh.length_m + cfg.safety_gap_m + cfg.safety_time_gap_s * vo)  # (O, K + P, N)
-        rear = sx * (pred.length_m + cfg.safety_gap_m)  # (O,)
+        rhs = self._obs_rhs[:O]
+        # gap rule, front bumpers: violation if -(L_o + gap + tg v_AV) < dx < L_AV + gap + tg v_o;
+        # with dxr = dx + (L_o + gap) (scaled): dxr > -tg v_AV and dxr < hi + (L_o + gap)
+        rear = sx * (length + cfg.safety_gap_m)
+        if cfg.prediction == "constant_velocity":  # affine in t: dxr = x_e H + F - vx~ t - x~0 + rear~
+            rhs[:, 2] = (-sx * v * np.cos(h))[:, None]
+            rhs[:, 3] = (rear - sx * (x0 - start.x_m))[:, None]
+            vy = v * np.sin(h)
+            y_obs = (sy * y0).reshape(col) if not vy.any() else \
+                (sy * (y0[:, None, None] + vy[:, None, None] * self._pred_times))[..., None]
+            hi = (sx * (veh.length_m + cfg.safety_gap_m + tg * v) + rear).reshape(col)
+            x_obs = None
+        else:
+            pred = predict(obstacles, self._pred_times, model=cfg.prediction)
+            rhs[:, 2] = 0.0
+            rhs[:, 3] = rear[:, None]
+            x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m[..., None]
+            hi = (sx * (veh.length_m + cfg.safety_gap_m + tg * pred.speed_mps) + rear[:, None, None])[..., None]
+        w2 = (sy * (0.5 * (veh.width_m + width) + cfg.lateral_margin_m)) ** 2
 
-        dx, dy, d = self._dx[:O], self._dy[:O], self._d[:O]
+        dxr, dy = self._dx[:O], self._dy[:O]
         b1, b2 = self._b1[:O], self._b2[:O]
-        np.subtract(self._z[0], xo[:, :K, :, None].astype(dt), out=dx)
-        np.subtract(self._y[0], (sy * yo[:, :K, :, None]).astype(dt), out=dy)
+        np.matmul(self._lhs[:, : kx * N].T, rhs, out=dxr.reshape(O, kx * N, M))
+        if x_obs is not None:
+            dxr -= x_obs[..., None].astype(dt)
+        np.subtract(self._ys, y_obs.astype(dt), out=dy)
         np.multiply(dy, dy, out=dy)  # dy~^2 from here on
-        np.less(dy, ((sy * half_w) ** 2).reshape(col).astype(dt), out=b1)
-        np.less(dx, hi[:, :K, :, None].astype(dt), out=b2)
+        np.less(dy, w2.reshape(col).astype(dt), out=b1)
+        np.less(dxr, hi.astype(dt), out=b2)
         b1 &= b2
-        np.multiply(self._mot[0], -sx * cfg.safety_time_gap_s, out=self._neg_tv)
-        np.add(dx, rear.reshape(col).astype(dt), out=d)
-        np.greater(d, self._neg_tv, out=b2)
+        neg_tv = self._neg_tv  # the motion stage is done with this memory
+        np.multiply(self._mot[0], -sx * tg, out=neg_tv[:K])
+        neg_tv[K:] = self._neg_tv_post
+        np.greater(dxr, neg_tv, out=b2)
         b1 &= b2
-        hit = b1.any(axis=1)  # (O, N, M)
+        hit = b1.reshape(O * kx, N * M).any(axis=0).reshape(N, M)
+        # risk distance over the K samples only (the post rows serve the gap test), in place
+        dx, dyk = dxr[:, :K], dy[:, :K]
+        dx -= rear.reshape(col).astype(dt)
         if self._use_x:
-            np.multiply(dx, dx, out=d)
+            np.multiply(dx, dx, out=dx)
             if self._use_y:
-                d += dy
-        elif self._use_y:
-            np.copyto(d, dy)
-        else:  # p1 = p2 = 0: no distance information, d = 0 everywhere
-            d.fill(0.0)
-        d_min = d.min(axis=1)  # (O, N, M)
+                dx += dyk
+            return hit, dx.min(axis=1)  # (N, M), (O, N, M)
+        if self._use_y:
+            return hit, dyk.min(axis=1)
+        return hit, np.zeros((O, N, M), dtype=dt)  # p1 = p2 = 0: no distance information, d = 0
 
-        if self.grid.post_tau_s.size:
-            # after T: AV on y_target at v_comfort (positions analytic, no lateral motion)
-            xo_p, yo_p = xo[:, K:, :, None], yo[:, K:, :, None]  # (O, P, N, 1)
-            lat = np.abs(y_target_m - yo_p) < half_w.reshape(col)
-            dxp = self._post_x[:, None, :, :].reshape(1, -1, 1, M) - xo_p
-            lo_p = -(rear + sx * cfg.safety_time_gap_s * cfg.v_comfort_mps).reshape(col)
-            hit |= (lat & (dxp < hi[:, K:, :, None]) & (dxp > lo_p)).any(axis=1)
-        return hit.any(axis=0), d_min
-
-    def _result(self, start: VehicleState, t_now_s: float, alpha, beta, u_yx, u_xt, u_risk, u_total,
-                reason) -> Plan:
+    def _result(self, start: VehicleState, t_now_s: float, c_y, c_x, u_yx, u_xt, u_risk, reason) -> Plan:
+        cfg = self.cfg
         M, N = self._shape
-        xe, T = self.grid.x_end_m, self.grid.t_end_s
+        u_total = (cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
         feasible = reason == 0
-        total = u_total.ravel()
-        counts = np.bincount(reason, minlength=len(REASONS))
-        a = quintic.denormalise(alpha, xe)
-        b = quintic.denormalise(beta, T[None, :]).reshape(M * N, 6)
+        a = (c_y @ self._a_table).reshape(M, 6)
+        b = (c_x @ self._b_table).reshape(M * N, 6)
         table = CandidateTable(
             m=self._m_idx, n=self._n_idx, x_end_m=self._xe_col, t_end_s=self._t_col,
-            U_yx=np.repeat(u_yx, N), U_xt=u_xt.ravel(), U_risk=u_risk.ravel(), U_total=total,
+            U_yx=np.repeat(u_yx, N), U_xt=u_xt.ravel(), U_risk=u_risk.ravel(), U_total=u_total,
             feasible=feasible, reason=reason, shape=(M, N), x0_m=start.x_m, t0_s=t_now_s,
             yx_coeffs=a, xt_coeffs=b)
-        reasons = {name: int(c) for name, c in zip(REASONS, counts)}
-        if not feasible.any():
+        reasons = dict(zip(REASONS, np.bincount(reason, minlength=len(REASONS)).tolist()))
+        if reasons["ok"] == 0:
             return Plan(ok=False, chosen=None, trajectory=None, candidates=table, reasons=reasons)
-        chosen = int(np.argmin(np.where(feasible, total, np.inf)))
+        chosen = int(np.argmin(np.where(feasible, u_total, np.inf)))
         m, n = divmod(chosen, N)
-        traj = QuinticTrajectory(x0_m=start.x_m, t0_s=t_now_s, a=a[m], b=b[chosen], x_end_m=float(xe[m]),
-                                 t_end_s=float(T[n]), v_end_mps=self.cfg.v_comfort_mps,
+        traj = QuinticTrajectory(x0_m=start.x_m, t0_s=t_now_s, a=a[m], b=b[chosen], x_end_m=float(self._xe_col[chosen]),
+                                 t_end_s=float(self._t_col[chosen]), v_end_mps=cfg.v_comfort_mps,
                                  wheelbase_m=self.vehicle.wheelbase_m)
         return Plan(ok=True, chosen=chosen, trajectory=traj, candidates=table, reasons=reasons)

@@ -48,29 +48,24 @@ def predict(neighbours: Sequence[Neighbour], times_s: ArrayLike, *, model: str =
         raise ValueError(f"unknown prediction model {model!r} (known: {', '.join(MODELS)})")
     t = np.asarray(times_s, dtype=float)
     n = len(neighbours)
-    col = (n,) + (1,) * t.ndim  # per-obstacle scalars broadcast over the time axes
-
-    def per_obstacle(values: list[float]) -> NDArray[np.float64]:
-        return np.asarray(values, dtype=float).reshape(col)
-
-    x0 = per_obstacle([o.state.x_m for o in neighbours])
-    y0 = per_obstacle([o.state.y_m for o in neighbours])
-    h = per_obstacle([o.state.heading_rad for o in neighbours])
-    v0 = per_obstacle([o.state.speed_mps for o in neighbours])
+    st = np.array([(o.state.x_m, o.state.y_m, o.state.heading_rad, o.state.speed_mps, o.state.accel_mps2,
+                    o.length_m, o.width_m) for o in neighbours], dtype=float).reshape(n, 7)
+    x0, y0, h, v0, a = st[:, :5].T.reshape((5, n) + (1,) * t.ndim)  # per obstacle, broadcast over time
     if model == "constant_velocity":
-        dist = v0 * t
-        speed = np.broadcast_to(v0, (n,) + t.shape).copy()
+        dist = t
+        speed = np.repeat(st[:, 3], t.size).reshape((n,) + t.shape)
+        vx, vy = v0 * np.cos(h), v0 * np.sin(h)  # displacement = velocity * t
     else:
-        a = per_obstacle([o.state.accel_mps2 for o in neighbours])
         # time until a braking vehicle stops (inf when it does not brake)
         t_stop = np.where(a < 0, -v0 / np.where(a < 0, a, -1.0), np.inf)
         tc = np.minimum(t, t_stop)
         dist = v0 * tc + 0.5 * a * tc * tc
         speed = np.maximum(v0 + a * tc, 0.0)
+        vx, vy = np.cos(h), np.sin(h)  # displacement = distance along the heading
     return Prediction(
-        x_m=x0 + dist * np.cos(h),
-        y_m=y0 + dist * np.sin(h),
+        x_m=x0 + vx * dist,
+        y_m=y0 + vy * dist,
         speed_mps=speed,
-        length_m=np.asarray([o.length_m for o in neighbours], dtype=float),
-        width_m=np.asarray([o.width_m for o in neighbours], dtype=float),
+        length_m=st[:, 5].copy(),
+        width_m=st[:, 6].copy(),
     )

@@ -8,18 +8,19 @@ AV with ``moveToXY(keepRoute=2)``. See DESIGN.md for the SUMO facts behind each 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .config import Scenario
 from .demand import AV_SUMO_TYPE, AV_TYPE, HUMAN_TYPE, ROUTE_ID
+from .display import require_display
 from .errors import SimulationError
 from .state import Command, Neighbour, VehicleState
 from .sumo_tools import preflight_net, sumo_binary, sumo_errors
 
 AV_ID = "av"
+AV_COLOR = (255, 0, 0, 255)
 RAMP_LANE, MAIN_LANE = 0, 1
 
 
@@ -114,9 +115,8 @@ class Sim:
         return cmd
 
     def start(self) -> "Sim":
-        if self.gui and not os.environ.get("DISPLAY"):
-            # libsumo + sumo-gui without a display kills the Python process outright
-            raise SimulationError("sumo-gui needs a display: DISPLAY is not set (try: xvfb-run -a rampctl ...)")
+        if self.gui:
+            require_display()  # libsumo + sumo-gui without a display kills the Python process outright
         self.k = _load_backend(self.backend_name)
         self._c = self.k.constants
         c = self._c
@@ -189,7 +189,7 @@ class Sim:
     def add_av(self, state: VehicleState, *, sumo_drives: bool) -> None:
         """Insert the AV; an externally driven AV is detached from SUMO's models (DESIGN.md)."""
         self.add_vehicle(AV_ID, lane=RAMP_LANE, x_m=state.x_m, speed_mps=state.speed_mps,
-                         vtype=AV_SUMO_TYPE if sumo_drives else AV_TYPE, color=(255, 0, 0, 255))
+                         vtype=AV_SUMO_TYPE if sumo_drives else AV_TYPE, color=AV_COLOR)
         if sumo_drives:
             self.k.vehicle.setMaxSpeed(AV_ID, self.sc.av.desired_speed_mps)
         else:
@@ -198,6 +198,11 @@ class Sim:
         # moveToXY right after add forces the insertion at the next step; a SUMO-driven AV
         # is handed back to SUMO's models simply by not moving it again
         self.move_av(Command(state.x_m, state.y_m, state.heading_rad, state.speed_mps, 0.0, "ramp"))
+
+    def hold_lane(self, vid: str, hold: bool) -> None:
+        """Forbid (or restore) SUMO's lane changing for a background vehicle."""
+        # 0: no lane changes at all; 1621: SUMO's default mode
+        self.k.vehicle.setLaneChangeMode(vid, 0 if hold else 1621)
 
     def subscribe(self, vids: list[str]) -> None:
         """Subscribe to the AV's surroundings and to the named vehicles (FV, RV)."""

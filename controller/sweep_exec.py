@@ -1,14 +1,19 @@
 """Running sweep tasks: a local process pool or a Dask cluster behind one small interface.
 
 Both run the same module-level ``run_point``, so they write the same run directories.
-The scheduler keeps at most ``capacity + 1`` tasks in flight (each worker busy, one
-queued): that bounds what an interrupt has to cancel and what a dead worker takes down.
+The scheduler keeps ``2 * capacity + 2`` tasks submitted: enough that a worker finishing
+a short run (a ``sumo`` run takes ~25 ms) never waits for the parent to hand it the next,
+few enough to bound what a dead worker takes down. The process pool itself hands only
+``workers + 1`` of them to its workers; the rest can still be cancelled on Ctrl-C.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
+import select
 import signal
+import threading
 import time
 import uuid
 from collections import deque
@@ -18,11 +23,12 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable, Protocol
 
-from .errors import InputError
+from .errors import InputError, SimulationError
 from .sweep_worker import RunOutcome, RunTask, describe_error, record_failure
 
 RunFn = Callable[[RunTask], RunOutcome]
 WORKER_DIED = "the worker process died while running this point (killed, out of memory or a crash in SUMO)"
+MAX_POOL_BREAKS = 5  # in a row, with no run finishing in between: workers cannot even start
 
 
 class WorkerLost(Exception):
@@ -40,9 +46,26 @@ class Pool(Protocol):
     def describe(self) -> dict[str, Any]: ...
 
 
-def _ignore_sigint() -> None:
+def _exit_when_gone(pid: int) -> None:
+    try:
+        fd = os.pidfd_open(pid)  # Linux >= 5.3: readable once the process has exited
+    except (AttributeError, OSError):
+        while True:  # elsewhere: poll
+            time.sleep(0.5)
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+    else:
+        select.select([fd], [], [])
+    os._exit(1)  # a run in progress leaves a partial directory, which --resume redoes
+
+
+def _init_worker(sweep_pid: int) -> None:
     # Ctrl-C reaches the whole process group; the parent decides what happens to running runs
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # a worker outlives a killed sweep (kill -9) otherwise, blocked on the task queue for ever
+    threading.Thread(target=_exit_when_gone, args=(sweep_pid,), daemon=True, name="sweep-watchdog").start()
 
 
 def _context() -> multiprocessing.context.BaseContext:
@@ -60,7 +83,8 @@ class LocalPool:
         self._executor = self._new_executor()
 
     def _new_executor(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_ignore_sigint)
+        return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_init_worker,
+                                   initargs=(os.getpid(),))
 
     def capacity(self) -> int:
         return self.workers
@@ -122,7 +146,8 @@ class DaskPool:
         from distributed import wait
 
         try:
-            return set(wait(futures, timeout=timeout_s, return_when="FIRST_COMPLETED").done)
+            with self.client.as_current():  # our client is not the process-wide default
+                return set(wait(futures, timeout=timeout_s, return_when="FIRST_COMPLETED").done)
         except TimeoutError:
             return set()
 
@@ -161,19 +186,24 @@ class Scheduler:
         self.runs_dir = runs_dir
         self.on_outcome = on_outcome
         self.stopping = False
+        self.breaks_in_a_row = 0
 
     def run(self) -> None:
         while self.queue or self.suspects or self.running:
             self._fill()
             self._collect(self.pool.wait_any(list(self.running), timeout_s=1.0))
 
-    def stop(self, grace_s: float) -> None:
-        """Drop what has not started; give the running runs ``grace_s`` to finish."""
+    def cancel_pending(self) -> int:
+        """Drop every task that has not started; returns how many are still running."""
         self.stopping = True
         self.queue.clear()
         self.suspects.clear()
         for f in self.pool.cancel_queued(list(self.running)):
             self.running.pop(f, None)
+        return len(self.running)
+
+    def drain(self, grace_s: float) -> None:
+        """Give the running tasks up to ``grace_s`` to finish (after ``cancel_pending``)."""
         deadline = time.monotonic() + grace_s
         while self.running and (left := deadline - time.monotonic()) > 0:
             self._collect(self.pool.wait_any(list(self.running), timeout_s=min(left, 0.5)))
@@ -184,7 +214,7 @@ class Scheduler:
                 task = self.suspects.popleft()
                 self.running[self.pool.submit(task)] = task
             return
-        limit = self.pool.capacity() + 1
+        limit = 2 * self.pool.capacity() + 2  # see the module docstring
         while self.queue and len(self.running) < limit:
             task = self.queue.popleft()
             self.running[self.pool.submit(task)] = task
@@ -196,6 +226,7 @@ class Scheduler:
             task = self.running.pop(f)
             try:
                 outcome = self.pool.outcome(f)
+                self.breaks_in_a_row = 0
             except WorkerLost:
                 lost.append(task)
                 continue
@@ -213,7 +244,11 @@ class Scheduler:
             lost += self._settle(self.pool.wait_any(list(self.running), timeout_s=1.0))
         if self.stopping:
             return  # their partial directories are redone by --resume
-        if len(lost) == 1:  # it was alone in the pool, so it is the one that killed its worker
+        self.breaks_in_a_row += 1
+        if self.breaks_in_a_row >= MAX_POOL_BREAKS:
+            raise SimulationError(f"worker processes died {self.breaks_in_a_row} times in a row without finishing "
+                                  f"a run; sweep stopped")
+        if len(lost) == 1:  # the only task without an outcome is the one that killed its worker
             self.on_outcome(record_failure(self.runs_dir, lost[0].run_id, WORKER_DIED))
         else:
             self.suspects.extend(lost)

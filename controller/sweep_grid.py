@@ -43,6 +43,10 @@ class Grid:
     seeds: tuple[int, ...]
     axes: tuple[tuple[str, tuple[Any, ...]], ...]
     points: tuple[GridPoint, ...]
+    scenarios: dict[tuple[tuple[str, Any], ...], Scenario]  # per axis-value combination, validated
+
+    def scenario_for(self, point: GridPoint) -> Scenario:
+        return self.scenarios[point.axis_values]
 
     @property
     def axis_keys(self) -> tuple[str, ...]:
@@ -99,23 +103,30 @@ def _unique(key: str, values: tuple[Any, ...]) -> None:
         seen.append(v)
 
 
-def _coerced_axes(sc: Scenario) -> tuple[tuple[str, tuple[Any, ...]], ...]:
-    """Each axis's values, validated and coerced by the scenario's own rules (e.g. 1 -> 1.0)."""
-    axes = []
-    for key, values in sc.sweep.axes.items():
+def _axis_combos(sc: Scenario) -> tuple[list[tuple[tuple[str, Any], ...]], dict[tuple, Scenario]]:
+    """Every combination of extra-axis values, validated together (values valid alone may clash,
+    e.g. d_max_m < d_min_m) and coerced by the scenario's own rules (e.g. 1 -> 1.0)."""
+    keys = list(sc.sweep.axes)
+    for key in keys:
+        values = sc.sweep.axes[key]
         if not isinstance(values, (list, tuple)) or not values:
             raise InputError(f"sweep.axes.{key}: expected a non-empty list of values, got {values!r}")
-        coerced = []
         for v in values:
             if not isinstance(v, (bool, int, float, str)):
                 raise InputError(f"sweep.axes.{key}: values must be numbers, strings or booleans, got {v!r}")
-            try:
-                coerced.append(_dotted_get(sc.with_values({key: v}).to_dict(), key))
-            except InputError as exc:
-                raise InputError(f"sweep.axes: {exc}") from None
-        _unique(f"sweep.axes.{key}", tuple(coerced))
-        axes.append((key, tuple(coerced)))
-    return tuple(axes)
+    combos, applied = [], {}
+    for raw in itertools.product(*(sc.sweep.axes[k] for k in keys)):
+        try:
+            sc_combo = sc.with_values(dict(zip(keys, raw))) if keys else sc
+        except InputError as exc:
+            raise InputError(f"sweep.axes: {exc}") from None
+        combo = tuple((k, _dotted_get(sc_combo.to_dict(), k)) for k in keys)
+        combos.append(combo)
+        applied[combo] = sc_combo
+    for i, key in enumerate(keys):
+        if len({c[i][1] for c in combos}) != len(sc.sweep.axes[key]):  # e.g. [1, 1.0]
+            raise InputError(f"sweep.axes.{key}: duplicate values {list(sc.sweep.axes[key])!r}")
+    return combos, applied
 
 
 def build_grid(sc: Scenario) -> Grid:
@@ -129,15 +140,8 @@ def build_grid(sc: Scenario) -> Grid:
     if sw.first_seed + sw.trials > _SEED_LIMIT:
         raise InputError(f"sweep.first_seed: first_seed + trials must be <= {_SEED_LIMIT}")
     seeds = tuple(range(sw.first_seed, sw.first_seed + sw.trials))
-    axes = _coerced_axes(sc)
-    keys = [key for key, _ in axes]
-    combos = [tuple(zip(keys, values)) for values in itertools.product(*(v for _, v in axes))]
-    applied = {}
-    for combo in combos:  # values that are valid alone may still clash (e.g. d_max_m < d_min_m)
-        try:
-            applied[combo] = sc.with_values(dict(combo)) if combo else sc
-        except InputError as exc:
-            raise InputError(f"sweep.axes: {exc}") from None
+    combos, applied = _axis_combos(sc)
+    axes = tuple((key, tuple(dict.fromkeys(c[i][1] for c in combos))) for i, key in enumerate(sc.sweep.axes))
     points = []
     for method in sw.methods:
         for combo in combos:
@@ -150,4 +154,5 @@ def build_grid(sc: Scenario) -> Grid:
     ids = [p.run_id for p in points]
     if len(set(ids)) != len(ids):  # cannot happen with the formats above; guards resume against aliasing
         raise InputError("sweep: two grid points map to the same run id")
-    return Grid(methods=tuple(sw.methods), distances_m=distances, seeds=seeds, axes=axes, points=tuple(points))
+    return Grid(methods=tuple(sw.methods), distances_m=distances, seeds=seeds, axes=axes, points=tuple(points),
+                scenarios=applied)

@@ -34,9 +34,8 @@ class RunTask:
     """One grid point as plain data (pickles to any worker that has the package installed)."""
 
     run_id: str
-    scenario: dict[str, Any]  # Scenario.to_dict() of the sweep's scenario, overrides applied
+    scenario: dict[str, Any]  # Scenario.to_dict() of this point's scenario (overrides and axis values applied)
     base_dir: str  # resolves road.net_file; workers need the same file system (true on one host)
-    axis_values: tuple[tuple[str, Any], ...]
     distance_m: float
     seed: int
     method: str
@@ -96,7 +95,7 @@ def run_point(task: RunTask) -> RunOutcome:
     tmp.mkdir(parents=True)
     status: dict[str, Any]
     try:
-        sc = from_dict(task.scenario, base_dir=task.base_dir).with_values(dict(task.axis_values))
+        sc = from_dict(task.scenario, base_dir=task.base_dir)
         execute_run(sc, RunSpec(distance_m=task.distance_m, seed=task.seed, method=task.method), tmp)
         status = {"status": "ok"}
     except Exception as exc:  # recorded, the sweep goes on; KeyboardInterrupt etc. leave a partial dir

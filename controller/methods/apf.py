@@ -61,12 +61,9 @@ class APFMethod(Method):
         accel = fx
         boundary = 0.5 * (road.main_lane_y_m + road.ramp_lane_y_m)
         if st.y_m - 0.5 * v.width_m < boundary:
-            # a field alone cannot stop the AV at the lane end (its gradient is bounded):
-            # cap the speed at what can still stop 1 m before the end at the IDM's
-            # comfortable deceleration, so the AV can still creep and steer out
-            room = max(road.ramp_length_m - 1.0 - st.x_m, 0.0)
-            v_cap = math.sqrt(2.0 * self.sc.idm.comfort_decel_mps2 * room)
-            accel = min(accel, (v_cap - st.speed_mps) / self.dt)
+            # a field alone cannot stop the AV at the lane end (its gradient is bounded);
+            # the cap still lets it creep and steer out
+            accel = min(accel, self.stop_cap_accel(st, stop_at_x_m=road.ramp_length_m))
         accel = min(max(accel, -v.max_decel_mps2), v.max_accel_mps2)
         speed = min(max(st.speed_mps + accel * self.dt, v.min_speed_mps), v.max_speed_mps)
         lat_speed = p.lateral_gain_1ps * fy

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
@@ -55,27 +56,43 @@ class Method(ABC):
         self.events.append(Event(t_rel_s, kind, detail))
 
     # -- shared helpers -----------------------------------------------------------
+    def _idm_behind(self, state: VehicleState, leader: Neighbour | None, desired_speed_mps: float) -> float:
+        gap = None if leader is None else leader.state.x_m - leader.length_m - state.x_m
+        v_lead = None if leader is None else leader.state.speed_mps
+        return idm_accel(self.sc.idm, speed_mps=state.speed_mps, desired_speed_mps=desired_speed_mps,
+                         gap_m=gap, leader_speed_mps=v_lead)
+
     def follow(self, snap: Snapshot, state: VehicleState, *, lane: int, y_m: float,
-               desired_speed_mps: float, stop_at_x_m: float | None = None) -> VehicleState:
+               desired_speed_mps: float, stop_at_x_m: float | None = None,
+               gap_leader: Neighbour | None = None) -> VehicleState:
         """One IDM step along ``lane`` at lateral position ``y_m`` (heading 0).
 
-        ``stop_at_x_m`` adds a standing obstacle there (the ramp end).
+        ``stop_at_x_m``: the lane ends there (the ramp end); see :meth:`stop_cap_accel`.
+        ``gap_leader``: a target-lane vehicle to fall in behind (gap alignment), followed
+        like a leader but never with more than the comfortable deceleration.
         """
-        leader = snap.leader(lane, x_m=state.x_m)
-        gap: float | None = None
-        v_lead: float | None = None
-        if leader is not None:
-            gap = leader.state.x_m - leader.length_m - state.x_m
-            v_lead = leader.state.speed_mps
-        if stop_at_x_m is not None and (gap is None or stop_at_x_m - state.x_m < gap):
-            gap, v_lead = stop_at_x_m - state.x_m, 0.0
-        a = idm_accel(self.sc.idm, speed_mps=state.speed_mps, desired_speed_mps=desired_speed_mps,
-                      gap_m=gap, leader_speed_mps=v_lead)
+        a = self._idm_behind(state, snap.leader(lane, x_m=state.x_m), desired_speed_mps)
+        if gap_leader is not None:
+            a_gap = self._idm_behind(state, gap_leader, desired_speed_mps)
+            a = min(a, max(a_gap, -self.sc.idm.comfort_decel_mps2))
+        if stop_at_x_m is not None:
+            a = min(a, self.stop_cap_accel(state, stop_at_x_m=stop_at_x_m))
         v = self.sc.vehicle
         a = min(max(a, -v.max_decel_mps2), v.max_accel_mps2)
         x, speed, a_eff = integrate_longitudinal(x_m=state.x_m, speed_mps=state.speed_mps, accel_mps2=a,
                                                  dt_s=self.dt, max_speed_mps=v.max_speed_mps)
         return VehicleState(x_m=x, y_m=y_m, heading_rad=0.0, speed_mps=speed, accel_mps2=a_eff, steer_rad=0.0)
+
+    def stop_cap_accel(self, state: VehicleState, *, stop_at_x_m: float) -> float:
+        """Largest acceleration that still lets the AV stop 1 m before ``stop_at_x_m`` at
+        ``idm.ramp_end_decel_mps2``.
+
+        Unlike a standing IDM leader (which brakes from 150 m away at 22 m/s), this
+        leaves the speed alone until stopping becomes necessary.
+        """
+        room = max(stop_at_x_m - 1.0 - state.x_m, 0.0)
+        v_cap = math.sqrt(2.0 * self.sc.idm.ramp_end_decel_mps2 * room)
+        return (v_cap - state.speed_mps) / self.dt
 
     def virtual_main_speed(self, snap: Snapshot) -> float:
         """V_vir of eq. 4: the speed a vehicle in the main lane beside the AV would have.
@@ -89,6 +106,3 @@ class Method(ABC):
             return v_des
         return min(lead.state.speed_mps, v_des)
 
-
-def obstacles(snap: Snapshot) -> tuple[Neighbour, ...]:
-    return snap.neighbours

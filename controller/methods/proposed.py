@@ -1,8 +1,9 @@
 """The paper's method: unsatisfaction decision (eqs 2-4) + arrow-cluster plan (eqs 5-11).
 
 Phases:
-- ``ramp``: IDM behind the ramp-lane leader (the ramp end is a standing obstacle),
-  C_AV and C_vir accumulate; once the rule fires, a plan is sought every step.
+- ``ramp``: IDM behind the ramp-lane leader (speed capped to stop before the ramp
+  end), C_AV and C_vir accumulate; once the rule fires, a plan is sought every step
+  and, until one is safe, the AV falls in behind a main-lane vehicle that blocks it.
 - ``lane_change``: the chosen quintic is tracked exactly (moveToXY). Every
   ``planner.replan_period_s`` the rest of the plan is checked against fresh
   predictions; when it became unsafe a new plan is made from the current state,
@@ -17,10 +18,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from ..config import Scenario
 from ..decision import Unsatisfaction
-from ..planner import ArrowClusterPlanner, Plan
-from ..state import Command, Snapshot, VehicleState
+from ..plan import Plan
+from ..planner import ArrowClusterPlanner
+from ..safety import remaining_conflict
+from ..state import Command, Neighbour, Snapshot, VehicleState
 from .base import Method
 
 
@@ -65,11 +70,11 @@ class ProposedMethod(Method):
 
         if self.phase in ("lane_change", "abort") and self.plan is not None:
             nxt = self.plan.trajectory.sample(t + self.dt - self.plan_t0_s)
-            if self.phase == "lane_change" and t + self.dt - self.plan_t0_s >= self.plan.trajectory.duration_s - 1e-9:
+            if self.phase == "lane_change" and t + self.dt - self.plan_t0_s >= self.plan.trajectory.t_end_s - 1e-9:
                 self.phase = "main"
                 self.unsat.reset()
                 self.log(t + self.dt, "merge", f"x={nxt.x_m:.2f}")
-            elif self.phase == "abort" and t + self.dt - self.plan_t0_s >= self.plan.trajectory.duration_s - 1e-9:
+            elif self.phase == "abort" and t + self.dt - self.plan_t0_s >= self.plan.trajectory.t_end_s - 1e-9:
                 self.phase, self.plan = "ramp", None
         elif self.phase == "abort":  # no safe way back either: keep the lane, brake per IDM
             nxt = self.follow(snap, self.state, lane=0, y_m=self.state.y_m, desired_speed_mps=self.sc.av.desired_speed_mps,
@@ -78,11 +83,29 @@ class ProposedMethod(Method):
             nxt = self.follow(snap, self.state, lane=1, y_m=self.sc.road.main_lane_y_m,
                               desired_speed_mps=self.sc.av.desired_speed_mps)
         else:  # ramp
+            gap_leader = self._gap_leader(snap) if self.decision_time_s is not None else None
             nxt = self.follow(snap, self.state, lane=0, y_m=self.sc.road.ramp_lane_y_m,
-                              desired_speed_mps=self.sc.av.desired_speed_mps, stop_at_x_m=self.sc.road.ramp_length_m)
+                              desired_speed_mps=self.sc.av.desired_speed_mps, stop_at_x_m=self.sc.road.ramp_length_m,
+                              gap_leader=gap_leader)
         self.state = nxt
         phase = "stop" if self.phase == "ramp" and nxt.speed_mps < 0.1 else self.phase
         return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase)
+
+    def _gap_leader(self, snap: Snapshot) -> Neighbour | None:
+        """After the decision, while no plan is safe: the main-lane vehicle alongside or
+        just ahead that blocks the merge, so the AV falls in behind it (gap alignment;
+        the paper does not say how the AV waits for a gap)."""
+        x, v, length = self.state.x_m, self.state.speed_mps, self.sc.vehicle.length_m
+        p = self.sc.planner
+        reach = length + p.safety_gap_m + p.safety_time_gap_s * v
+
+        def blocks(n: Neighbour) -> bool:
+            dx = n.state.x_m - x
+            # alongside or just ahead, or behind but faster and about to come alongside
+            return n.lane == 1 and (-0.5 * length < dx < reach
+                                    or (-reach < dx <= -0.5 * length and n.state.speed_mps > v))
+
+        return min((n for n in snap.neighbours if blocks(n)), key=lambda n: n.state.x_m, default=None)
 
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
         plan = self.planner.plan(self.state, y_target_m=y_target_m, x_limit_m=self.sc.road.ramp_length_m,
@@ -100,7 +123,8 @@ class ProposedMethod(Method):
         """Keep the plan while its remainder is safe; otherwise replan or abort."""
         assert self.plan is not None
         elapsed = snap.t_rel_s - self.plan_t0_s
-        if self.planner.is_safe(self.plan.trajectory, t_from_s=elapsed, obstacles=snap.neighbours):
+        if not remaining_conflict(self.plan.trajectory, t_from_s=elapsed, obstacles=snap.neighbours,
+                                  planner=self.sc.planner, vehicle=self.sc.vehicle):
             return
         t = snap.t_rel_s
         if self._try_plan(snap, self.sc.road.main_lane_y_m):
@@ -118,7 +142,7 @@ class ProposedMethod(Method):
 
     def _plan_detail(self) -> str:
         tr = self.plan.trajectory
-        return f"x_e={tr.x_end_m:.2f} T={tr.duration_s:.2f} U={self.plan.best_loss:.4f}"
+        return f"x_e={tr.x_end_m:.2f} T={tr.t_end_s:.2f} U_total={self.plan.losses['U_total']:.4f}"
 
     # -- records ----------------------------------------------------------------------
     def telemetry(self) -> dict[str, Any]:
@@ -128,6 +152,18 @@ class ProposedMethod(Method):
         """The first plan's candidate table (Figs 2-3) and its sampled candidate paths."""
         if self.first_plan is None:
             return {}
-        table = self.first_plan.candidates.to_frame()
-        paths = self.first_plan.candidate_paths_frame()
+        import pandas as pd
+
+        plan = self.first_plan
+        table = plan.candidates.to_frame()
+        table["chosen"] = table.index == plan.chosen
+        xs, ys = plan.candidate_paths(num_points=40)
+        mm, nn, k = xs.shape
+        m_idx, n_idx = np.meshgrid(np.arange(mm), np.arange(nn), indexing="ij")
+        paths = pd.DataFrame({
+            "m": np.repeat(m_idx.ravel(), k), "n": np.repeat(n_idx.ravel(), k),
+            "x_m": xs.ravel(), "y_m": ys.ravel(),
+            "feasible": np.repeat(plan.candidates.feasible, k),
+            "chosen": np.repeat(table["chosen"].to_numpy(), k),
+        })
         return {"candidates": table, "candidate_paths": paths}

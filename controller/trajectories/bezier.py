@@ -9,29 +9,21 @@ end control points):
     P''(0) = n (n-1) (P_2 - 2 P_1 + P_0) / T^2    -> P_2 (degree 5 only)
 
 and symmetrically at the end, with v_s, v_e the velocity vectors from the start
-heading and speed and the end heading (0) and speed. Degree 3 (the usual
+heading and speed and the end heading (0) and speed (eq. 7's end conditions, in
+Cartesian form from eq. 1: :func:`~.common.boundary_derivatives`). Degree 3 (the usual
 lane-change Bezier) matches position, heading and speed only, so its curvature
 jumps at both ends; degree 5 also matches the accelerations.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from math import comb, factorial
 
 import numpy as np
 from scipy.interpolate import BPoly
 
 from .common import LaneChangeSpec, Stopwatch, Trajectory, boundary_derivatives, sample_times, trajectory_from_curve
-
-
-@dataclass(frozen=True)
-class BezierConfig:
-    degree: int = 3  # 3: position + velocity at each end; 5: + acceleration
-
-    def __post_init__(self) -> None:
-        if self.degree not in (3, 5):
-            raise ValueError(f"Bezier degree must be 3 or 5, got {self.degree}")
+from .settings import BezierConfig
 
 
 def bezier_control_points(spec: LaneChangeSpec, *, degree: int) -> np.ndarray:

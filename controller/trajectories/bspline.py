@@ -16,26 +16,11 @@ control points leave interior ones to the bending objective.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from scipy.interpolate import BSpline
 
 from .common import LaneChangeSpec, Stopwatch, Trajectory, boundary_derivatives, sample_times, trajectory_from_curve
-
-
-@dataclass(frozen=True)
-class BSplineConfig:
-    degree: int = 3
-    num_control_points: int = 6
-
-    def __post_init__(self) -> None:
-        if self.degree < 3:
-            raise ValueError(f"B-spline degree must be >= 3 (acceleration conditions), got {self.degree}")
-        if self.num_control_points < max(6, self.degree + 1):
-            raise ValueError(
-                f"B-spline needs >= max(6, degree+1) control points, got {self.num_control_points}"
-            )
+from .settings import BSplineConfig
 
 
 def clamped_knots(*, duration_s: float, degree: int, num_control_points: int) -> np.ndarray:

@@ -13,16 +13,18 @@ applied to the trajectory's reference point, as the planner's eq. 7 does.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from time import perf_counter
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
-import casadi as ca
 import numpy as np
-from scipy.signal import savgol_filter
 
 from ..config import VehicleConfig
 from ..state import VehicleState
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 
 class TrajectoryError(RuntimeError):
@@ -42,14 +44,15 @@ class VehicleLimits:
     max_steer_rate_radps: float = 0.4
 
     @classmethod
-    def from_vehicle_config(cls, cfg: VehicleConfig, *, max_steer_rate_radps: float = 0.4) -> "VehicleLimits":
+    def from_vehicle_config(cls, cfg: VehicleConfig, *, max_steer_rate_radps: float | None = None) -> "VehicleLimits":
+        rate = {} if max_steer_rate_radps is None else {"max_steer_rate_radps": max_steer_rate_radps}
         return cls(
             max_steer_rad=cfg.max_steer_rad,
             max_accel_mps2=cfg.max_accel_mps2,
             max_decel_mps2=cfg.max_decel_mps2,
             min_speed_mps=cfg.min_speed_mps,
             max_speed_mps=cfg.max_speed_mps,
-            max_steer_rate_radps=max_steer_rate_radps,
+            **rate,
         )
 
 
@@ -134,16 +137,31 @@ class TrajectoryProfile:
 DERIVATIVE_WINDOW = 5  # samples per local fit: exact for quartics, short enough not to ring at input steps
 
 
+def _stencil(position: int, order: int) -> np.ndarray:
+    """Weights giving the ``order``-th derivative (unit step) at sample ``position`` of the
+    polynomial through the window's samples: row ``order`` of the inverse Vandermonde."""
+    offsets = np.arange(DERIVATIVE_WINDOW) - position
+    vander = offsets[:, None] ** np.arange(DERIVATIVE_WINDOW)[None, :]
+    return np.linalg.inv(vander)[order] * math.factorial(order)
+
+
 def sample_derivative(values: np.ndarray, *, step_s: float, order: int) -> np.ndarray:
     """d^order/dt^order of uniformly sampled values by local polynomial interpolation.
 
     Each sample's derivative comes from the degree-4 polynomial through the 5
-    samples centred on it (shifted inward at the two ends): Savitzky-Golay with
-    polyorder = window - 1, i.e. no smoothing. Nested ``numpy.gradient`` would
-    put an O(1) error on the third derivative at the ends; this is consistent
-    for every order up to the last sample.
+    samples centred on it (shifted inward at the two ends); a Savitzky-Golay
+    filter of polyorder = window - 1, i.e. no smoothing. Nested ``numpy.gradient``
+    would put an O(1) error on the third derivative at the ends; this is
+    consistent for every order up to the last sample.
     """
-    return savgol_filter(values, DERIVATIVE_WINDOW, DERIVATIVE_WINDOW - 1, deriv=order, delta=step_s, mode="interp")
+    w, half, n = DERIVATIVE_WINDOW, DERIVATIVE_WINDOW // 2, len(values)
+    out = np.empty(n)
+    # interior: the centred stencil slid along (correlation, not convolution)
+    out[half : n - half] = np.lib.stride_tricks.sliding_window_view(values, w) @ _stencil(half, order)
+    for p in range(half):  # the ends: the first / last window, evaluated off-centre
+        out[p] = values[:w] @ _stencil(p, order)
+        out[n - 1 - p] = values[n - w :] @ _stencil(w - 1 - p, order)
+    return out / step_s**order
 
 
 def trajectory_profile(traj: Trajectory) -> TrajectoryProfile:
@@ -262,9 +280,7 @@ class Stopwatch:
 
 
 # --- kinematic bicycle (eq. 1), shared by the MPC and NMPC baselines -------------------
-
-STATE_NAMES = ("x_m", "y_m", "heading_rad", "speed_mps")  # z
-INPUT_NAMES = ("steer_rad", "accel_mps2")  # u, held constant over a step
+# state z = (x_m, y_m, heading_rad, speed_mps), input u = (steer_rad, accel_mps2) held over a step
 
 
 def bicycle_step_function(*, wheelbase_m: float, step_s: float) -> ca.Function:
@@ -273,9 +289,11 @@ def bicycle_step_function(*, wheelbase_m: float, step_s: float) -> ca.Function:
     Returns a casadi Function ``F(z[4], u[2]) -> z_next[4]``; symbolic for the
     NMPC, numeric and differentiable (``jacobian``) for the LTV-MPC.
     """
+    import casadi as ca  # loads on first use: rampctl imports this package for every command
+
     z, u = ca.SX.sym("z", 4), ca.SX.sym("u", 2)
 
-    def rhs(zz: ca.SX) -> ca.SX:
+    def rhs(zz: "ca.SX") -> "ca.SX":
         return ca.vertcat(
             zz[3] * ca.cos(zz[2]),
             zz[3] * ca.sin(zz[2]),
@@ -301,14 +319,14 @@ def terminal_state_vector(spec: LaneChangeSpec) -> np.ndarray:
     return np.array([spec.x_end_m, spec.y_end_m, 0.0, spec.v_end_mps])
 
 
-def rollout(step: ca.Function, z0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-    """States (N+1, 4) from z0 under inputs (N, 2)."""
-    n = inputs.shape[0]
-    states = np.empty((n + 1, 4))
-    states[0] = z0
-    sim = step.mapaccum("rollout", n)  # one casadi call for the whole horizon
-    states[1:] = np.asarray(sim(z0, inputs.T)).T
-    return states
+def rollout_function(step: ca.Function, n_steps: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``roll(z0, inputs (N, 2)) -> states (N+1, 4)``: the horizon as one casadi call."""
+    sim = step.mapaccum("rollout", n_steps)
+
+    def roll(z0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        return np.vstack([z0, np.asarray(sim(z0, inputs.T)).T])
+
+    return roll
 
 
 def nominal_inputs(spec: LaneChangeSpec, n_steps: int) -> np.ndarray:

@@ -9,18 +9,13 @@ measured by :func:`~.common.trajectory_metrics`.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import pandas as pd
 
-from .bezier import BezierConfig, bezier_trajectory
-from .bspline import BSplineConfig, bspline_trajectory
 from .common import LaneChangeSpec, Trajectory, TrajectoryError, VehicleLimits, trajectory_metrics, trajectory_profile
-from .mpc import MPCConfig, mpc_trajectory
-from .nmpc import NMPCConfig, nmpc_trajectory
-from .quintic import av_start_state, plan_without_traffic, quintic_trajectory, trajectory_from_plan
+from .settings import ComparisonConfig
 
 if TYPE_CHECKING:
     from ..config import Scenario
@@ -37,15 +32,6 @@ TABLE_COLUMNS = (
 )
 
 
-@dataclass(frozen=True)
-class ComparisonConfig:
-    step_s: float = 0.05  # sample step of the curves and discretisation step of MPC/NMPC
-    bezier: BezierConfig = field(default_factory=BezierConfig)
-    bspline: BSplineConfig = field(default_factory=BSplineConfig)
-    mpc: MPCConfig = field(default_factory=MPCConfig)
-    nmpc: NMPCConfig = field(default_factory=NMPCConfig)
-
-
 def build_trajectories(
     spec: LaneChangeSpec, *, config: ComparisonConfig | None = None, quintic: Trajectory | None = None
 ) -> dict[str, Trajectory]:
@@ -54,15 +40,22 @@ def build_trajectories(
     ``quintic``: the planner's own trajectory (see :func:`plan_spec`); without
     it the quintic is eq. 7 solved for the spec's end point and duration.
     """
+    # The solver stack (scipy.interpolate, OSQP, casadi) loads here, not when rampctl imports this module.
+    from .bezier import bezier_trajectory
+    from .bspline import bspline_trajectory
+    from .mpc import mpc_trajectory
+    from .nmpc import nmpc_trajectory
+    from .quintic import quintic_trajectory
+
     cfg = config or ComparisonConfig()
-    solvers: dict[str, Callable[[], Trajectory]] = {
-        "quintic": lambda: quintic if quintic is not None else quintic_trajectory(spec, step_s=cfg.step_s),
-        "bezier": lambda: bezier_trajectory(spec, config=cfg.bezier, step_s=cfg.step_s),
-        "bspline": lambda: bspline_trajectory(spec, config=cfg.bspline, step_s=cfg.step_s),
-        "mpc": lambda: mpc_trajectory(spec, config=cfg.mpc, step_s=cfg.step_s),
-        "nmpc": lambda: nmpc_trajectory(spec, config=cfg.nmpc, step_s=cfg.step_s),
+    step = cfg.step_s
+    return {  # keys in METHOD_NAMES order
+        "quintic": quintic if quintic is not None else quintic_trajectory(spec, step_s=step),
+        "bezier": bezier_trajectory(spec, config=cfg.bezier, step_s=step),
+        "bspline": bspline_trajectory(spec, config=cfg.bspline, step_s=step),
+        "mpc": mpc_trajectory(spec, config=cfg.mpc, step_s=step),
+        "nmpc": nmpc_trajectory(spec, config=cfg.nmpc, step_s=step),
     }
-    return {name: solvers[name]() for name in METHOD_NAMES}
 
 
 def comparison_table(trajectories: Mapping[str, Trajectory]) -> pd.DataFrame:
@@ -115,6 +108,8 @@ def write_comparison(df: pd.DataFrame, trajectories: Mapping[str, Trajectory], o
 
 def spec_from_trajectory(scenario: "Scenario", quintic: Trajectory) -> LaneChangeSpec:
     """Boundary conditions of a planned lane change: the AV's start, the plan's end."""
+    from .quintic import av_start_state
+
     end = quintic.end_state()
     return LaneChangeSpec(
         start=av_start_state(scenario),
@@ -129,6 +124,8 @@ def spec_from_trajectory(scenario: "Scenario", quintic: Trajectory) -> LaneChang
 
 def plan_spec(scenario: "Scenario", *, step_s: float = ComparisonConfig.step_s) -> tuple[LaneChangeSpec, Trajectory]:
     """Run the planner with no traffic; its chosen candidate as (spec, quintic trajectory)."""
+    from .quintic import plan_without_traffic, trajectory_from_plan
+
     plan, solve_time_s = plan_without_traffic(scenario)
     quintic = trajectory_from_plan(plan, solve_time_s=solve_time_s, step_s=step_s)
     return spec_from_trajectory(scenario, quintic), quintic
@@ -177,6 +174,7 @@ def _cmd_trajectories(a: Any) -> int:
 
 __all__ = [
     "METHOD_NAMES",
+    "TrajectoryError",
     "TABLE_COLUMNS",
     "ComparisonConfig",
     "build_trajectories",

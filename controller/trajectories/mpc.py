@@ -1,12 +1,13 @@
 """Linear time-varying MPC lane change (paper Fig. 4 baseline, ref. [9547835]).
 
-Full-horizon (shrinking to the lane-change end) LTV-MPC on the kinematic
-bicycle of eq. 1 with state z = (x, y, phi, v) and input u = (delta, a), the
-formulation of Falcone et al. (IEEE TCST 15(3), 2007, "LTV MPC"): the RK4
-discretisation z+ = F(z, u) of :func:`~.common.bicycle_step_function` is
-linearised along a reference (z_ref, u_ref),
+LTV-MPC (Falcone et al., "Predictive active steering control for autonomous
+vehicle systems", IEEE TCST 15(3), 2007) over the whole lane change (horizon
+N = T / dt) on the kinematic bicycle of eq. 1 with state z = (x, y, phi, v) and
+input u = (delta, a). The RK4 discretisation z+ = F(z, u) of
+:func:`~.common.bicycle_step_function` is linearised along a reference
+(z_ref, u_ref) that is a rollout of F, so on the deviations dz, du
 
-    z_{k+1} = A_k z_k + B_k u_k + c_k,   A_k = dF/dz, B_k = dF/du at (z_ref_k, u_ref_k),
+    dz_{k+1} = A_k dz_k + B_k du_k,   A_k = dF/dz, B_k = dF/du at (z_ref_k, u_ref_k),
 
 and the QP (solved with OSQP, Stellato et al., Math. Prog. Comp. 2020)
 
@@ -25,8 +26,6 @@ exact and meets the end conditions within the QP tolerance.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import casadi as ca
 import numpy as np
 import osqp
@@ -39,36 +38,19 @@ from .common import (
     TrajectoryError,
     bicycle_step_function,
     nominal_inputs,
-    rollout,
+    rollout_function,
     sample_times,
     start_state_vector,
     terminal_state_vector,
     trajectory_from_states,
 )
-
-
-@dataclass(frozen=True)
-class MPCConfig:
-    q_y_1pm2: float = 1.0  # lateral tracking weight, per m^2 of error
-    q_heading_1prad2: float = 0.0
-    q_speed_s2pm2: float = 0.1
-    r_steer_1prad2: float = 0.0
-    r_accel_s4pm2: float = 0.1
-    r_steer_rate_s2prad2: float = 3.0e4  # the smoothing term: penalises steering rate (rad/s)^2
-    r_jerk_s6pm2: float = 1.0
-    max_iterations: int = 15  # re-linearisations
-    input_tol: float = 1e-7  # converged when no input moves more than this between iterations
-    eps_abs: float = 1e-4  # OSQP's ADMM stops early; its polishing step then solves
-    eps_rel: float = 1e-4  # the active-set KKT system exactly (1e-6 stalls on this scaling)
-    max_admm_iterations: int = 20000
-    heading_scale_rad: float = 0.05  # variable scaling for the QP, typical magnitudes
-    steer_scale_rad: float = 0.01
+from .settings import MPCConfig
 
 
 def _linearisation(step: ca.Function, n_steps: int) -> ca.Function:
     z, u = ca.SX.sym("z", 4), ca.SX.sym("u", 2)
     zn = step(z, u)
-    lin = ca.Function("lin", [z, u], [zn, ca.jacobian(zn, z), ca.jacobian(zn, u)])
+    lin = ca.Function("lin", [z, u], [ca.jacobian(zn, z), ca.jacobian(zn, u)])
     return lin.map(n_steps)  # evaluates all N steps in one call
 
 
@@ -125,19 +107,18 @@ def _dynamics(qp: _QP, a_k: np.ndarray, b_k: np.ndarray) -> sp.csc_matrix:
     The reference is a rollout of the nonlinear model, so the affine term
     F(z_ref_k, u_ref_k) - z_ref_{k+1} vanishes.
     """
-    rows, cols, vals = [], [], []
-
-    def put(block: np.ndarray, r0: int, c0: int) -> None:
-        rr, cc = np.indices(block.shape)
-        rows.append((rr + r0).ravel()), cols.append((cc + c0).ravel()), vals.append(block.ravel())
-
-    for k in range(qp.n):
-        put(np.eye(4), 4 * k, 4 * k)
-        if k:
-            put(-a_k[k], 4 * k, 4 * (k - 1))
-        put(-b_k[k], 4 * k, qp.nz + 2 * k)
-    data = (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols)))
-    return sp.csc_matrix(data, shape=(qp.nz, qp.nw))
+    n, nz = qp.n, qp.nz
+    k = np.arange(n)[:, None, None]
+    i = np.arange(4)[None, :, None]
+    j4, j2 = np.arange(4)[None, None, :], np.arange(2)[None, None, :]
+    blocks = [  # (rows, cols, values) of each block family, broadcast over the steps k
+        (4 * k + i, 4 * k + j4, np.broadcast_to(np.eye(4), (n, 4, 4))),  # dz_{k+1}
+        (4 * k[1:] + i, 4 * (k[1:] - 1) + j4, -a_k[1:]),  # -A_k dz_k (dz_0 = 0)
+        (4 * k + i, nz + 2 * k + j2, -b_k),  # -B_k du_k
+    ]
+    rows, cols, vals = (np.concatenate([np.broadcast_to(blk[c], blk[2].shape).ravel() for blk in blocks])
+                        for c in range(3))  # fmt: skip
+    return sp.csc_matrix((vals, (rows, cols)), shape=(nz, qp.nw))
 
 
 def _bounds(qp: _QP, spec: LaneChangeSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -167,6 +148,7 @@ def mpc_trajectory(spec: LaneChangeSpec, *, config: MPCConfig | None = None, ste
     with Stopwatch() as sw:
         step = bicycle_step_function(wheelbase_m=spec.wheelbase_m, step_s=dt)
         lin = _linearisation(step, n)
+        roll = rollout_function(step, n)
         qp = _QP(n)
         p_upper, q_abs = _cost(qp, spec, cfg, dt)
         p_full = p_upper + sp.triu(p_upper, k=1).T
@@ -177,9 +159,9 @@ def mpc_trajectory(spec: LaneChangeSpec, *, config: MPCConfig | None = None, ste
         u_ref = nominal_inputs(spec, n)
         dual = None
         for iteration in range(1, cfg.max_iterations + 1):
-            z_ref = rollout(step, z0, u_ref)
+            z_ref = roll(z0, u_ref)
             w_ref = np.concatenate([z_ref[1:].ravel(), u_ref.ravel()])
-            _, a_cat, b_cat = (np.asarray(v) for v in lin(z_ref[:-1].T, u_ref.T))
+            a_cat, b_cat = (np.asarray(v) for v in lin(z_ref[:-1].T, u_ref.T))
             a_k = a_cat.reshape(4, n, 4).transpose(1, 0, 2)  # casadi map concatenates horizontally
             b_k = b_cat.reshape(4, n, 2).transpose(1, 0, 2)
             a_eq = _dynamics(qp, a_k, b_k)
@@ -201,7 +183,7 @@ def mpc_trajectory(spec: LaneChangeSpec, *, config: MPCConfig | None = None, ste
                 break
         else:
             raise TrajectoryError(f"mpc: linearisation did not converge in {cfg.max_iterations} iterations")
-        states = rollout(step, z0, u_ref)
+        states = roll(z0, u_ref)
     return trajectory_from_states(
         "mpc", t, states, u_ref, solve_time_s=sw.elapsed_s, status=f"solved in {iteration} QPs"
     )

@@ -9,7 +9,7 @@ import pytest
 
 from controller.trajectories.common import TrajectoryError
 from controller.trajectories.mpc import mpc_trajectory
-from controller.trajectories.nmpc import nmpc_trajectory
+from controller.trajectories.nmpc import NMPCProblem, nmpc_trajectory
 
 SOLVERS = [pytest.param(mpc_trajectory, id="mpc"), pytest.param(nmpc_trajectory, id="nmpc")]
 STEP_S = 0.1
@@ -88,3 +88,14 @@ def test_infeasible_limits_raise(spec, solve):
     lim = dataclasses.replace(spec.limits, max_steer_rad=0.005)  # an S over 70 m needs >= ~0.0077 rad
     with pytest.raises(TrajectoryError):
         solve(dataclasses.replace(spec, limits=lim), step_s=STEP_S)
+
+
+def test_prebuilt_nmpc_problem_resolves_other_starts(spec, moving_start_spec):
+    # One NLP, two lane changes: the start state enters as bounds and parameters only.
+    problem = NMPCProblem(wheelbase_m=spec.wheelbase_m, n_steps=30, step_s=spec.duration_s / 30)
+    for s in (spec, moving_start_spec):
+        built_once = problem.solve(s)
+        fresh = nmpc_trajectory(s, step_s=STEP_S)
+        assert _states(built_once) == pytest.approx(_states(fresh), abs=1e-8)
+    with pytest.raises(ValueError, match="horizon"):
+        problem.solve(dataclasses.replace(spec, duration_s=2.0))

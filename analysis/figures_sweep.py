@@ -1,0 +1,149 @@
+"""Figs 6-9, over the whole sweep: decision time, TTC to the FV over time, mean speed."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from .load import MissingData, SweepData
+from .metrics import TTC_CAP_S, TTC_SAFE_S, Stats, decision_times_s, mean_speeds_mps, ok_runs, ttc_profile
+from .style import PAPER_COLOR, method_color, method_label
+
+PAPER_DECISION = Stats(n=0, mean=1.24, median=1.25, std=0.10, min=1.12, max=1.37)
+PAPER_SPEED_MPS = {"proposed": (22.27, 0.46), "apf": (17.94, 0.14)}  # mean, std
+LANE_CHANGE_WINDOW_S = (-3.0, 5.0)
+MIN_RUNS_SHOWN = 2  # a mean and std need two runs
+
+
+def fig6_decision_times(data: SweepData) -> Figure:
+    """Histogram of the proposed method's decision times, and decision time against the
+    initial distance, against the paper's mean and range."""
+    r = ok_runs(data.runs, "proposed")
+    t = decision_times_s(data.runs)
+    if t.empty:
+        raise MissingData("no proposed run reached a lane-change decision")
+    s = Stats.of(t)
+    step = data.layout.step_s
+    fig = Figure(figsize=(10.0, 3.8), layout="constrained")
+    ax_h, ax_d = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.4]})
+    lo, hi = min(t.min(), PAPER_DECISION.min), max(t.max(), PAPER_DECISION.max)
+    bins = np.arange(np.floor(lo / step) * step - step / 2, hi + step, step)  # one bin per step: times are multiples
+    ax_h.hist(t, bins=bins, color=method_color("proposed"), alpha=0.8, edgecolor="white")
+    ax_h.axvspan(PAPER_DECISION.min, PAPER_DECISION.max, color=PAPER_COLOR, alpha=0.08, label="paper: range")
+    ax_h.axvline(PAPER_DECISION.mean, color=PAPER_COLOR, ls="--", lw=1.2, label=f"paper: mean {PAPER_DECISION.mean} s")
+    ax_h.axvline(s.mean, color=method_color("proposed"), lw=1.5, label=f"measured: mean {s.mean:.2f} s")
+    ax_h.axvline(s.median, color=method_color("proposed"), lw=1.2, ls=":", label=f"measured: median {s.median:.2f} s")
+    ax_h.set_xlabel("decision time [s]")
+    ax_h.set_ylabel("runs")
+    ax_h.legend(loc="upper right")
+    ax_h.set_title(f"Distribution ({s.n} runs, std {s.std:.2f} s)")
+
+    by = r.dropna(subset=["decision_time_s"]).groupby("distance_m")["decision_time_s"]
+    jitter = (r["seed"].rank(method="dense") - 1) * 0.15 if len(r) else 0
+    ax_d.scatter(r["distance_m"] + jitter - 0.15, r["decision_time_s"], s=12, color=method_color("proposed"),
+                 alpha=0.5, label="one run")
+    ax_d.errorbar(by.mean().index, by.mean(), yerr=by.std(ddof=1).fillna(0.0), color=method_color("proposed"),
+                  lw=1.4, capsize=2, label="mean and std across trials")
+    ax_d.axhspan(PAPER_DECISION.min, PAPER_DECISION.max, color=PAPER_COLOR, alpha=0.08, label="paper: range")
+    ax_d.axhline(PAPER_DECISION.mean, color=PAPER_COLOR, ls="--", lw=1.2, label="paper: mean")
+    ax_d.set_xlabel("initial distance $x_{FV} - x_{AV}$ [m]")
+    ax_d.set_ylabel("decision time [s]")
+    ax_d.legend(loc="upper right", ncol=2)
+    ax_d.set_title("Against the initial distance to the FV")
+    fig.suptitle("Fig. 6: lane-change decision time of the proposed method")
+    return fig
+
+
+def _ttc_figure(data: SweepData, align: Literal["start", "lane_change"]) -> Figure:
+    prof = ttc_profile(data.steps, data.runs, align=align, step_s=data.layout.step_s)
+    prof = prof[prof["n_runs"] >= MIN_RUNS_SHOWN]
+    if align == "lane_change":
+        prof = prof[prof["t_s"].between(*LANE_CHANGE_WINDOW_S)]
+    if prof.empty:
+        raise MissingData("no TTC to the FV in two or more runs" +
+                          (" that started a lane change" if align == "lane_change" else ""))
+    fig = Figure(figsize=(9.0, 5.0), layout="constrained")
+    ax, ax_n = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+    for method in data.methods:
+        p = prof[prof["method"] == method]
+        if p.empty:
+            continue
+        c = method_color(method)
+        std = p["ttc_std_s"].fillna(0.0)
+        ax.fill_between(p["t_s"], (p["ttc_mean_s"] - std).clip(lower=0), (p["ttc_mean_s"] + std).clip(upper=TTC_CAP_S),
+                        color=c, alpha=0.15, lw=0)
+        ax.plot(p["t_s"], p["ttc_mean_s"], color=c, lw=1.6, label=f"{method_label(method)}: mean")
+        ax_n.plot(p["t_s"], p["n_runs"], color=c, lw=1.2)
+    ax.axhline(TTC_SAFE_S, color=PAPER_COLOR, ls="--", lw=1.0, label=f"{TTC_SAFE_S:g} s threshold (paper)")
+    if align == "start":
+        ax.axvline(PAPER_DECISION.mean, color=PAPER_COLOR, ls=":", lw=1.0, label="paper: mean decision time")
+        ax_n.set_xlabel("time since the AV's start [s]")
+    else:
+        ax.axvline(0.0, color=PAPER_COLOR, ls=":", lw=1.0, label="lane-change start")
+        ax_n.set_xlabel("time since the lane-change start [s]")
+    ax.set_ylim(0, TTC_CAP_S * 1.05)
+    ax.set_ylabel(f"TTC to the FV [s] (capped at {TTC_CAP_S:g} s)")
+    ax.legend(handles=[*ax.get_legend_handles_labels()[0], Patch(color="#999999", alpha=0.3, label="+-1 std")],
+              loc="lower right", ncol=2)
+    ax_n.set_ylabel("runs")
+    ax_n.set_ylim(bottom=0)
+    return fig
+
+
+def fig7_ttc_from_start(data: SweepData) -> Figure:
+    fig = _ttc_figure(data, "start")
+    fig.suptitle("Fig. 7: 2-D TTC to the FV over time, mean and std across runs (inf counted as the cap)")
+    return fig
+
+
+def fig8_ttc_from_lane_change(data: SweepData) -> Figure:
+    fig = _ttc_figure(data, "lane_change")
+    fig.suptitle("Fig. 8: 2-D TTC to the FV around the lane-change start, mean and std across runs")
+    return fig
+
+
+def fig9_mean_speed(data: SweepData) -> Figure:
+    """Each run's mean AV speed per method (box and points, the paper's mean and std
+    beside), and against the initial distance."""
+    methods = [m for m in data.methods if len(mean_speeds_mps(data.runs, m))]
+    if not methods:
+        raise MissingData("no complete run")
+    fig = Figure(figsize=(10.0, 4.0), layout="constrained")
+    ax_b, ax_d = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.4]})
+    values = [mean_speeds_mps(data.runs, m).to_numpy() for m in methods]
+    box = ax_b.boxplot(values, positions=range(len(methods)), widths=0.5, patch_artist=True, showfliers=False)
+    for patch, m in zip(box["boxes"], methods):
+        patch.set(facecolor=method_color(m), alpha=0.35, edgecolor=method_color(m))
+    for med in box["medians"]:
+        med.set(color="black")
+    rng = np.random.default_rng(0)  # fixed jitter: the same sweep gives the same picture
+    for i, (m, v) in enumerate(zip(methods, values)):
+        ax_b.scatter(i + rng.uniform(-0.12, 0.12, v.size), v, s=10, color=method_color(m), alpha=0.7, zorder=3)
+        ax_b.errorbar(i + 0.38, v.mean(), yerr=v.std(ddof=1) if v.size > 1 else 0, fmt="o", color=method_color(m),
+                      ms=5, capsize=3)
+        if m in PAPER_SPEED_MPS:
+            mean, std = PAPER_SPEED_MPS[m]
+            ax_b.errorbar(i + 0.5, mean, yerr=std, fmt="D", color=PAPER_COLOR, ms=5, capsize=3)
+    ax_b.errorbar([], [], yerr=[], fmt="o", color="#555555", capsize=3, label="measured mean and std")
+    ax_b.errorbar([], [], yerr=[], fmt="D", color=PAPER_COLOR, capsize=3, label="paper mean and std")
+    ax_b.set_xticks(range(len(methods)), [method_label(m) for m in methods])
+    ax_b.set_xlim(-0.6, len(methods) - 0.3)
+    ax_b.set_ylabel("mean AV speed of a run [m/s]")
+    ax_b.legend(loc="lower left")
+    ax_b.grid(axis="x", visible=False)
+    ax_b.set_title("Per method")
+    for m in methods:
+        by = ok_runs(data.runs, m).groupby("distance_m")["mean_speed_mps"]
+        mean, std = by.mean(), by.std(ddof=1).fillna(0.0)
+        ax_d.plot(mean.index, mean, color=method_color(m), lw=1.5, marker="o", ms=3, label=method_label(m))
+        ax_d.fill_between(mean.index, mean - std, mean + std, color=method_color(m), alpha=0.15, lw=0)
+    ax_d.set_xlabel("initial distance $x_{FV} - x_{AV}$ [m]")
+    ax_d.set_ylabel("mean AV speed [m/s]")
+    ax_d.legend(loc="lower right")
+    ax_d.set_title("Against the initial distance to the FV (band: +-1 std across trials)")
+    fig.suptitle("Fig. 9: mean AV speed, proposed against APF and SUMO's own lane change")
+    return fig
+

@@ -1,0 +1,263 @@
+"""A sweep directory (``rampctl sweep --out DIR``) as pandas DataFrames.
+
+:func:`load_sweep` reads ``runs.parquet`` and the manifest at once; the per-run tables
+(steps, events, candidates, SUMO outputs) are read on first use and kept, each
+concatenated over the complete runs with ``run_id`` and ``method`` columns in front.
+Every time column of SUMO's outputs also gets ``t_rel_s``: seconds since the AV started,
+the clock of ``steps.parquet``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pandas as pd
+
+from controller.config import AVConfig, RoadConfig, RunConfig, VehicleConfig
+from controller.errors import InputError
+
+from .sumo_xml import READERS
+
+AV_ID = "av"  # controller.sim.AV_ID; the FV/RV ids are in each run's summary (fv_id, rv_id)
+
+# runs.parquet columns that are numbers; a failed run leaves them null (object dtype)
+NUMERIC_RUN_COLUMNS = (
+    "distance_m", "seed", "collisions", "sumo_collisions", "project_collisions", "decision_time_s",
+    "lane_change_start_s", "lane_change_end_s", "lane_change_duration_s", "merge_x_m", "mean_speed_mps",
+    "std_speed_mps", "min_ttc_fv_s", "ttc_fv_at_lane_change_start_s", "aborts", "replans", "duration_s",
+)
+BOOL_RUN_COLUMNS = ("merged", "stopped_on_ramp")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What the figures need of the scenario: road geometry, vehicle size, time step."""
+
+    ramp_length_m: float
+    main_length_m: float
+    lane_width_m: float
+    main_lane_y_m: float
+    ramp_lane_y_m: float
+    speed_limit_mps: float
+    vehicle_length_m: float
+    vehicle_width_m: float
+    step_s: float
+    av_start_x_m: float
+
+    @classmethod
+    def from_scenario_dict(cls, sc: dict[str, Any]) -> "Layout":
+        """Lenient on purpose: an old sweep's scenario may lack keys added since (defaults fill in)."""
+        road, veh, run, av = (sc.get(k, {}) for k in ("road", "vehicle", "run", "av"))
+        d_road, d_veh, d_run, d_av = RoadConfig(), VehicleConfig(), RunConfig(), AVConfig()
+        return cls(
+            ramp_length_m=float(road.get("ramp_length_m", d_road.ramp_length_m)),
+            main_length_m=float(road.get("main_length_m", d_road.main_length_m)),
+            lane_width_m=float(road.get("lane_width_m", d_road.lane_width_m)),
+            main_lane_y_m=float(road.get("main_lane_y_m", d_road.main_lane_y_m)),
+            ramp_lane_y_m=float(road.get("ramp_lane_y_m", d_road.ramp_lane_y_m)),
+            speed_limit_mps=float(road.get("speed_limit_mps", d_road.speed_limit_mps)),
+            vehicle_length_m=float(veh.get("length_m", d_veh.length_m)),
+            vehicle_width_m=float(veh.get("width_m", d_veh.width_m)),
+            step_s=float(run.get("step_s", d_run.step_s)),
+            av_start_x_m=float(av.get("start_x_m", d_av.start_x_m)),
+        )
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _clean_runs(runs: pd.DataFrame) -> pd.DataFrame:
+    runs = runs.copy()
+    for c in NUMERIC_RUN_COLUMNS:
+        if c in runs:
+            runs[c] = pd.to_numeric(runs[c], errors="coerce").astype(float)
+    for c in BOOL_RUN_COLUMNS:  # null (failed run) -> False
+        runs[c] = runs[c].map(lambda v: v is True or v is np.True_).astype(bool) if c in runs else False
+    runs["ok"] = runs["status"].eq("ok") if "status" in runs else False
+    return runs
+
+
+@dataclass
+class SweepData:
+    """One sweep directory. ``runs`` is ``runs.parquet`` with numeric columns as floats
+    (null -> NaN) and an ``ok`` column; the other tables load lazily (cached properties)."""
+
+    root: Path
+    runs: pd.DataFrame
+    manifest: dict[str, Any]
+    layout: Layout
+    trajectories_dir: Path
+
+    # -- runs --------------------------------------------------------------------------
+    @property
+    def ok_runs(self) -> pd.DataFrame:
+        return self.runs[self.runs["ok"]]
+
+    @property
+    def methods(self) -> list[str]:
+        """Methods in the grid's order (proposed first in the paper's scenario)."""
+        grid = self.manifest.get("grid", {}).get("methods") or []
+        seen = [m for m in grid if m in set(self.runs["method"])]
+        return seen + [m for m in dict.fromkeys(self.runs["method"]) if m not in seen]
+
+    def run_dir(self, run_id: str) -> Path:
+        return self.root / "runs" / run_id
+
+    def summary(self, run_id: str) -> dict[str, Any]:
+        return _read_json(self.run_dir(run_id) / "summary.json")
+
+    def scenario_of(self, run_id: str) -> dict[str, Any]:
+        """The scenario a run was made with (its own copy, else the sweep's)."""
+        return _read_json(self.run_dir(run_id) / "scenario.json") or self.manifest.get("scenario", {})
+
+    # -- per-run tables ------------------------------------------------------------------
+    def _concat(self, read: Callable[[Path], pd.DataFrame | None]) -> pd.DataFrame:
+        parts = []
+        for run_id, method in self.ok_runs[["run_id", "method"]].itertuples(index=False):
+            df = read(self.run_dir(run_id))
+            if df is not None and len(df.columns):
+                parts.append(df.assign(run_id=run_id, method=method))
+        frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["run_id", "method"])
+        lead = ["run_id", "method"]
+        return frame[lead + [c for c in frame.columns if c not in lead]]
+
+    @cached_property
+    def steps(self) -> pd.DataFrame:
+        """Every complete run's ``steps.parquet`` (one row per 0.1 s)."""
+        return self._concat(lambda d: _read_parquet(d / "steps.parquet"))
+
+    @cached_property
+    def events(self) -> pd.DataFrame:
+        return self._concat(lambda d: _read_parquet(d / "events.parquet"))
+
+    @cached_property
+    def candidates(self) -> pd.DataFrame:
+        """The proposed method's first plan: M x N candidates per run (Fig. 3)."""
+        return self._concat(lambda d: _read_parquet(d / "candidates.parquet"))
+
+    @cached_property
+    def candidate_paths(self) -> pd.DataFrame:
+        """Sampled candidate curves of the first plan, long format (Fig. 2); may be absent."""
+        return self._concat(lambda d: _read_parquet(d / "candidate_paths.parquet"))
+
+    @cached_property
+    def clocks(self) -> pd.Series:
+        """SUMO time (s) at which each run's AV started, by run_id: t_rel_s = time_s - clock."""
+        return pd.Series({rid: av_start_sumo_time_s(self.run_dir(rid), self.layout.step_s)
+                          for rid in self.ok_runs["run_id"]}, dtype=float)
+
+    def _sumo(self, name: str, relative: dict[str, str]) -> pd.DataFrame:
+        """``relative``: SUMO time column -> the same time on the AV's clock."""
+        file_name, reader = READERS[name]
+        frame = self._concat(lambda d: reader(d / file_name))
+        offset = frame["run_id"].map(self.clocks).astype(float)
+        for src, dst in relative.items():
+            frame[dst] = frame[src] - offset if src in frame else np.nan
+        return frame
+
+    @cached_property
+    def fcd(self) -> pd.DataFrame:
+        """SUMO's floating-car data of every vehicle, with ``t_rel_s``."""
+        return self._sumo("fcd", {"time_s": "t_rel_s"})
+
+    @cached_property
+    def ssm(self) -> pd.DataFrame:
+        """SSM conflicts of the AV (min TTC, max DRAC, PET), with ``*_rel_s`` times."""
+        return self._sumo("ssm", {"begin_s": "begin_rel_s", "min_ttc_time_s": "min_ttc_rel_s"})
+
+    @cached_property
+    def tripinfo(self) -> pd.DataFrame:
+        """Completed trips (timeLoss etc.), with ``depart_rel_s`` and ``arrival_rel_s``."""
+        return self._sumo("tripinfo", {"depart_s": "depart_rel_s", "arrival_s": "arrival_rel_s"})
+
+    @cached_property
+    def collisions(self) -> pd.DataFrame:
+        """Collisions SUMO detected, with ``t_rel_s``."""
+        return self._sumo("collisions", {"time_s": "t_rel_s"})
+
+    # -- trajectory baselines (rampctl trajectories) ---------------------------------------
+    @cached_property
+    def trajectories(self) -> pd.DataFrame | None:
+        """One row per trajectory method (curvature, jerk, ...), None when not computed."""
+        return _read_parquet(self.trajectories_dir / "trajectories.parquet")
+
+    @cached_property
+    def trajectory_samples(self) -> pd.DataFrame | None:
+        return _read_parquet(self.trajectories_dir / "trajectory_samples.parquet")
+
+
+def _read_parquet(path: Path) -> pd.DataFrame | None:
+    return pd.read_parquet(path) if path.is_file() else None
+
+
+def av_start_sumo_time_s(run_dir: Path, step_s: float) -> float:
+    """SUMO time of the AV's first FCD record, which is the state of ``t_rel_s = 0``.
+
+    FCD labels a step with its start time, ``steps.parquet``'s ``time_s`` with its end, so
+    without an FCD record the clock is the first ``time_s`` minus one step.
+    """
+    fcd = run_dir / "fcd.xml"
+    if fcd.is_file():
+        marker = f'<vehicle id="{AV_ID}" '
+        time_s = math.nan
+        with fcd.open(encoding="utf-8") as fh:  # a text scan: the AV appears early, no need to parse it all
+            for line in fh:
+                if "<timestep " in line:
+                    time_s = float(line.split('time="', 1)[1].split('"', 1)[0])
+                elif marker in line:
+                    return time_s
+    steps = _read_parquet(run_dir / "steps.parquet")
+    if steps is not None and len(steps):
+        return float(steps["time_s"].iloc[0] - steps["t_rel_s"].iloc[0] - step_s)
+    return math.nan
+
+
+def load_sweep(sweep_dir: str | Path, *, trajectories_dir: str | Path | None = None) -> SweepData:
+    """Open ``sweep_dir``; :class:`InputError` when it holds no ``runs.parquet``.
+
+    ``trajectories_dir``: the ``rampctl trajectories`` output (default ``sweep_dir/trajectories``).
+    """
+    root = Path(sweep_dir)
+    table = root / "runs.parquet"
+    if not root.is_dir():
+        raise InputError(f"{root}: not a directory")
+    if not table.is_file():
+        raise InputError(f"{root}: no runs.parquet, so not a sweep directory (make one with rampctl sweep)")
+    try:
+        runs = pd.read_parquet(table)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{table}: unreadable ({exc})") from None
+    missing = {"run_id", "method", "status"} - set(runs.columns)
+    if missing:
+        raise InputError(f"{table}: missing columns {', '.join(sorted(missing))}")
+    manifest = _read_json(root / "manifest.json")
+    return SweepData(root=root, runs=_clean_runs(runs), manifest=manifest,
+                     layout=Layout.from_scenario_dict(manifest.get("scenario", {})),
+                     trajectories_dir=Path(trajectories_dir) if trajectories_dir else root / "trajectories")
+
+
+class MissingData(LookupError):
+    """The sweep lacks what a figure or table needs (e.g. no proposed run planned)."""
+
+
+def representative_run(data: SweepData, method: str, *, needs: tuple[str, ...] = ()) -> str:
+    """The complete run of ``method`` to show as an example: merged if any merged, then the
+    initial distance nearest 0, then the lowest seed. ``needs``: files the run must have."""
+    r = data.ok_runs[data.ok_runs["method"] == method]
+    r = r[[all((data.run_dir(rid) / f).is_file() for f in needs) for rid in r["run_id"]]]
+    if r.empty:
+        what = f" with {', '.join(needs)}" if needs else ""
+        raise MissingData(f"no complete {method} run{what}")
+    order = r.assign(_not_merged=~r["merged"], _abs_d=r["distance_m"].abs())
+    return str(order.sort_values(["_not_merged", "_abs_d", "distance_m", "seed"])["run_id"].iloc[0])

@@ -1,0 +1,104 @@
+"""Planner speed: vectorised arrow cluster vs the per-candidate reference loop.
+
+Run: ``.venv/bin/python benchmarks/planner.py [--repeats N] [--loop-repeats N]``.
+Scene: the AV mid-manoeuvre on the ramp (heading and steering non-zero, so the
+general boundary conditions are exercised) with three obstacles (FV on the main
+lane, RV and the ramp leader on the ramp), 50 risk samples, default weights.
+Every configuration is timed in the same run, in blocks of consecutive plans that
+take turns, and reported as the median (and 10th/90th percentile) of single-plan
+wall times; "tilted" repeats the vectorised timing with the obstacles at a 0.01 rad
+heading (lateral motion: the general, slower prediction path).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+
+import numpy as np
+
+from controller.config import PlannerConfig, VehicleConfig
+from controller.planner import ArrowClusterPlanner
+from controller.planner_reference import plan_reference
+from controller.state import Neighbour, VehicleState
+
+SIZES = (10, 20, 40)
+BLOCK = 20  # consecutive plans per size and turn
+
+
+def scene(*, heading_rad: float = 0.0) -> tuple[VehicleState, list[Neighbour], dict]:
+    """Start state, obstacles and plan keywords; ``heading_rad`` tilts the obstacles."""
+    start = VehicleState(x_m=60.0, y_m=-3.2, heading_rad=0.02, speed_mps=22.0, accel_mps2=0.3, steer_rad=0.003)
+    obstacles = [
+        Neighbour("fv", 1, VehicleState(x_m=85.0, y_m=0.0, heading_rad=heading_rad, speed_mps=22.0)),
+        Neighbour("rv", 0, VehicleState(x_m=40.0, y_m=-3.5, heading_rad=heading_rad, speed_mps=21.0)),
+        Neighbour("lead", 0, VehicleState(x_m=110.0, y_m=-3.5, heading_rad=heading_rad, speed_mps=20.0)),
+    ]
+    kwargs = dict(y_target_m=0.0, x_limit_m=180.0, obstacles=obstacles, desired_speed_mps=26.4)
+    return start, obstacles, kwargs
+
+
+def _percentiles(samples: list[float]) -> tuple[float, float, float]:
+    q = np.percentile(samples, [10, 50, 90])
+    return float(q[0]), float(q[1]), float(q[2])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=2000, help="timed plans per size (vectorised)")
+    ap.add_argument("--loop-repeats", type=int, default=5, help="timed plans per size (reference loop)")
+    args = ap.parse_args()
+    vehicle = VehicleConfig()
+    start, _, kwargs = scene()
+    cfgs = {n: dataclasses.replace(PlannerConfig(), num_d=n, num_t=n, risk_samples=50) for n in SIZES}
+    planners = {n: ArrowClusterPlanner(cfgs[n], vehicle) for n in SIZES}
+    tilted = {n: ArrowClusterPlanner(cfgs[n], vehicle) for n in SIZES}
+    _, _, kwargs_tilted = scene(heading_rad=0.01)
+
+    # warm-up (buffers, BLAS threads, caches) and a correctness cross-check
+    for n in SIZES:
+        for _ in range(50):
+            planners[n].plan(start, **kwargs)
+            tilted[n].plan(start, **kwargs_tilted)
+    vec: dict[int, list[float]] = {n: [] for n in SIZES}
+    vec_tilted: dict[int, list[float]] = {n: [] for n in SIZES}
+    # blocks of BLOCK consecutive plans (a loop replanning every step), the sizes taking
+    # turns so that machine noise hits every size alike
+    for _ in range(max(1, args.repeats // BLOCK)):
+        for n in SIZES:
+            for planner, kw, out in ((planners[n], kwargs, vec[n]), (tilted[n], kwargs_tilted, vec_tilted[n])):
+                for _ in range(BLOCK):
+                    t0 = time.perf_counter()
+                    planner.plan(start, **kw)
+                    out.append(time.perf_counter() - t0)
+    loop: dict[int, list[float]] = {n: [] for n in SIZES}
+    for _ in range(args.loop_repeats):
+        for n in SIZES:
+            t0 = time.perf_counter()
+            ref = plan_reference(cfgs[n], vehicle, start, **kwargs)
+            loop[n].append(time.perf_counter() - t0)
+    for n in SIZES:  # same answer, or the timing means nothing
+        a, r = planners[n].plan(start, **kwargs), plan_reference(cfgs[n], vehicle, start, **kwargs)
+        assert a.chosen == r.chosen and np.array_equal(a.candidates.reason, r.candidates.reason), n
+
+    print(f"planner benchmark: {len(kwargs['obstacles'])} obstacles, 50 risk samples, "
+          f"{args.repeats} vectorised / {args.loop_repeats} loop plans per size, numpy {np.__version__}")
+    print(f"{'cluster':>8} {'cands':>6} | {'vec p10':>8} {'median':>8} {'p90':>8} {'plans/s':>8} {'us/cand':>8}"
+          f" | {'tilted':>8} | {'loop med':>9} {'plans/s':>8} {'us/cand':>8} | {'speed-up':>8}")
+    for n in SIZES:
+        c = n * n
+        p10, med, p90 = _percentiles(vec[n])
+        med_t = _percentiles(vec_tilted[n])[1]
+        lmed = statistics.median(loop[n])
+        print(f"{n:>3}x{n:<4} {c:>6} | {p10 * 1e3:>6.3f}ms {med * 1e3:>6.3f}ms {p90 * 1e3:>6.3f}ms {1 / med:>8.0f}"
+              f" {med / c * 1e6:>8.3f} | {med_t * 1e3:>6.3f}ms | {lmed * 1e3:>7.1f}ms {1 / lmed:>8.1f}"
+              f" {lmed / c * 1e6:>8.1f} | {lmed / med:>7.0f}x")
+    med20, loop20 = _percentiles(vec[20])[1], statistics.median(loop[20])
+    print(f"20x20 median {med20 * 1e3:.3f} ms per plan ({med20 / 400 * 1e6:.2f} us per candidate), "
+          f"{loop20 / med20:.0f}x faster than the per-candidate loop ({loop20 * 1e3:.1f} ms)")
+
+
+if __name__ == "__main__":
+    main()

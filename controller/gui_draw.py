@@ -1,0 +1,208 @@
+"""Drawing in sumo-gui while a run or an FCD playback steps.
+
+The camera follows the AV, a quarter of the view behind its centre so that the
+candidates ahead are in view (``gui.trackVehicle`` would centre the AV and hide
+most of them; the zoom stays the user's); every candidate path of the current plan is a thin
+polyline (green where some duration of it is feasible, grey where none is), the
+chosen trajectory a thick magenta one; a text label next to the AV shows the
+phase, C_AV/C_vir and the plan. Shapes and the view are invisible to the vehicles,
+so drawing does not change the simulation and a replay stays comparable with
+its recording.
+
+Timing (measured on sumo-gui 1.28): a ``gui.screenshot`` asked for after step k
+is drawn at the end of step k+1, so it shows the vehicles of t_(k+1) and the
+shapes and label set at t_k. A shot "at t" is therefore asked for one step early.
+The canvas takes a requested image size only from the following step on (before
+that the picture fills a corner of the file), so the first call asks for a
+throwaway shot of the same size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .methods.base import Method
+    from .planner import Plan
+    from .sim import Sim
+    from .state import Snapshot
+
+VIEW = "View #0"  # sumo-gui's only view
+LABEL_PREFIX = "rampctl.label."
+CHOSEN_ID = "rampctl.chosen"
+CANDIDATE_PREFIX = "rampctl.candidate."
+SHAPE_LAYER = 5  # above the road, below the vehicles
+RGBA = tuple[int, int, int, int]
+
+
+@dataclass(frozen=True)
+class Style:
+    view_width_m: float = 120.0  # road length in view at the start; SUMO fits the height to the canvas
+    lead_fraction: float = 0.25  # the view's centre is this fraction of its width ahead of the AV
+    feasible: RGBA = (0, 160, 0, 255)
+    infeasible: RGBA = (160, 160, 160, 255)
+    chosen: RGBA = (220, 0, 200, 255)
+    candidate_width_m: float = 0.12
+    chosen_width_m: float = 0.35
+    label_offset_m: tuple[float, float] = (-4.0, 8.0)  # first line, from the AV's front bumper
+    label_line_m: float = 2.0  # one POI per line: sumo-gui sets multi-line text too tight
+    path_points: int = 40
+
+
+@dataclass(frozen=True)
+class Shot:
+    """A screenshot of the view as it is ``t_rel_s`` after the AV started."""
+
+    path: Path
+    t_rel_s: float
+    width_px: int
+    height_px: int
+
+
+@dataclass(frozen=True)
+class Frame:
+    """What one step shows; ``av_xy``/``t_rel_s`` are None while the AV is not on the road."""
+
+    t_rel_s: float | None
+    av_xy: tuple[float, float] | None
+    label: str = ""
+    plan: Plan | None = None
+    show_candidates: bool = False
+
+
+def format_label(phase: str, *, c_av_s: float | None = None, c_vir_s: float | None = None,
+                 plan: Plan | None = None) -> str:
+    lines = [f"phase: {phase}"]
+    if c_av_s is not None and math.isfinite(c_av_s):
+        vir = f"   C_vir = {c_vir_s:.3f} s" if c_vir_s is not None and math.isfinite(c_vir_s) else ""
+        lines.append(f"C_AV = {c_av_s:.3f} s{vir}")
+    if plan is not None and plan.trajectory is not None:
+        tr, feasible = plan.trajectory, plan.candidates.feasible
+        lines.append(f"plan: x_e = {tr.x_end_m:.1f} m, T = {tr.t_end_s:.2f} s "
+                     f"({int(feasible.sum())}/{feasible.size} feasible)")
+    return "\n".join(lines)
+
+
+def method_frame(snap: Snapshot, method: Method) -> Frame:
+    """The frame of a controller step; methods without a planner show their phase only."""
+    unsat = getattr(method, "unsat", None)
+    plan = getattr(method, "plan", None)
+    label = format_label(method.phase, c_av_s=getattr(unsat, "c_av_s", None),
+                         c_vir_s=getattr(unsat, "c_vir_s", None), plan=plan)
+    return Frame(t_rel_s=snap.t_rel_s, av_xy=(snap.av.x_m, snap.av.y_m), label=label, plan=plan,
+                 show_candidates=method.phase in ("lane_change", "abort"))
+
+
+class GuiOverlay:
+    """Keeps the sumo-gui view in step with the run; call :meth:`draw` after every step.
+
+    ``on_step`` has the signature of :func:`controller.loop.execute_run`'s hook.
+    """
+
+    def __init__(self, *, step_s: float, view_y_m: float, shot: Shot | None = None,
+                 sizing_file: Path | None = None, style: Style = Style()) -> None:
+        if shot is not None and sizing_file is None:
+            raise ValueError("a screenshot needs a sizing_file for the throwaway first shot")
+        self.step_s = step_s
+        self.view_y_m = view_y_m  # height of the view's centre (the middle of the road)
+        self.shot = shot
+        self.sizing_file = sizing_file
+        self.style = style
+        self.shot_requested = False
+        self._started = False
+        self._following = False
+        self._labels: list[str] = []
+        self._plan: Any = None  # the plan on screen (compared by identity)
+        self._candidates: list[str] = []
+        self._chosen = False
+
+    def on_step(self, sim: Sim, snap: Snapshot, method: Method) -> None:
+        self.draw(sim.k, method_frame(snap, method))
+
+    def draw(self, k: Any, frame: Frame) -> None:
+        """Update the view for ``frame`` through the backend module ``k`` (libsumo or traci)."""
+        if not self._started:
+            self._started = True
+            if self.shot is not None:
+                k.gui.screenshot(VIEW, str(self.sizing_file), self.shot.width_px, self.shot.height_px)
+        if frame.av_xy is None:
+            return
+        x, y = frame.av_xy
+        st = self.style
+        lead = st.lead_fraction * st.view_width_m
+        if not self._following:
+            self._following = True
+            half = 0.5 * st.view_width_m
+            k.gui.setBoundary(VIEW, x + lead - half, self.view_y_m - 10.0, x + lead + half, self.view_y_m + 10.0)
+        else:
+            k.gui.setOffset(VIEW, x + lead, self.view_y_m)
+        self._draw_label(k, x, y, frame.label)
+        self._draw_plan(k, frame)
+        self._maybe_shoot(k, frame.t_rel_s)
+
+    def _draw_label(self, k: Any, x: float, y: float, text: str) -> None:
+        lines = text.splitlines()
+        while len(self._labels) < len(lines):
+            pid = f"{LABEL_PREFIX}{len(self._labels)}"
+            k.poi.add(pid, x, y, (0, 0, 0, 0), "", SHAPE_LAYER + 1)  # transparent: its text only
+            self._labels.append(pid)
+        dx, dy = self.style.label_offset_m
+        for i, pid in enumerate(self._labels):
+            k.poi.setPosition(pid, x + dx, y + dy - i * self.style.label_line_m)
+            k.poi.setParameter(pid, "PARAM_TEXT", lines[i] if i < len(lines) else "")
+
+    # -- plan shapes ------------------------------------------------------------------
+    def _draw_plan(self, k: Any, frame: Frame) -> None:
+        plan = frame.plan if frame.plan is not None and frame.plan.trajectory is not None else None
+        if plan is not self._plan:
+            self._plan = plan
+            self._clear(k)
+            if plan is not None:
+                self._add_plan(k, plan)
+        if self._candidates and not frame.show_candidates:  # the manoeuvre is over: keep the chosen path
+            for pid in self._candidates:
+                k.polygon.remove(pid)
+            self._candidates = []
+
+    def _clear(self, k: Any) -> None:
+        for pid in self._candidates:
+            k.polygon.remove(pid)
+        self._candidates = []
+        if self._chosen:
+            k.polygon.remove(CHOSEN_ID)
+            self._chosen = False
+
+    def _add_plan(self, k: Any, plan: Plan) -> None:
+        st = self.style
+        xs, ys = plan.candidate_paths(st.path_points)  # (M, N, P)
+        # y(x) depends on the end distance m only: every duration n draws the same curve
+        feasible_m = plan.candidates.grid("feasible").any(axis=1)
+        for m in range(xs.shape[0]):
+            pid = f"{CANDIDATE_PREFIX}{m}"
+            k.polygon.add(pid, _shape(xs[m, 0], ys[m, 0]), st.feasible if feasible_m[m] else st.infeasible,
+                          False, "candidate", SHAPE_LAYER, st.candidate_width_m)
+            self._candidates.append(pid)
+        n_dur = xs.shape[1]
+        m_c, n_c = divmod(int(plan.chosen), n_dur)
+        k.polygon.add(CHOSEN_ID, _shape(xs[m_c, n_c], ys[m_c, n_c]), st.chosen, False, "chosen",
+                      SHAPE_LAYER + 1, st.chosen_width_m)
+        self._chosen = True
+
+    # -- screenshot -------------------------------------------------------------------
+    def _maybe_shoot(self, k: Any, t_rel_s: float | None) -> None:
+        shot = self.shot
+        if shot is None or self.shot_requested or t_rel_s is None:
+            return
+        # asked after step k, drawn at the end of step k+1 (module docstring)
+        if round(t_rel_s / self.step_s) + 1 >= round(shot.t_rel_s / self.step_s):
+            k.gui.screenshot(VIEW, str(shot.path), shot.width_px, shot.height_px)
+            self.shot_requested = True
+
+
+def _shape(xs: np.ndarray, ys: np.ndarray) -> list[tuple[float, float]]:
+    return [(float(a), float(b)) for a, b in zip(xs, ys)]

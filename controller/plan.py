@@ -1,0 +1,251 @@
+"""Result types of the arrow-cluster planner and what both implementations share.
+
+:class:`ClusterGrid` is the sampling of eqs 5-6 and the sample times;
+:func:`risk_term` the term of eq. 11; :class:`Plan` with its
+:class:`CandidateTable` and :class:`QuinticTrajectory` is what
+:meth:`controller.planner.ArrowClusterPlanner.plan` and
+:func:`controller.planner_reference.plan_reference` return;
+:func:`abort_trajectory` the smooth way back to the ramp-lane centre.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import quintic
+from .config import PlannerConfig, VehicleConfig
+from .prediction import predict
+from .state import Neighbour, VehicleState
+from .vehicle import motion_along_path, steer_from_curvature, xt_start, yx_start
+
+REASONS = ("ok", "x_limit", "speed", "accel", "curvature", "lat_accel", "collision")
+RISK_MIN_DISTANCE = 1e-6  # clip of d in 1/(1 - exp(-d)): the term is then <= ~1e6
+
+
+def risk_term(d: NDArray[np.float64] | float) -> NDArray[np.float64]:
+    """``1 / (1 - exp(-d))`` of eq. 11 with d clipped at :data:`RISK_MIN_DISTANCE`."""
+    return 1.0 / -np.expm1(-np.maximum(d, RISK_MIN_DISTANCE))
+
+
+def gap_conflict(*, dx_m: ArrayLike, dy_m: ArrayLike, v_av_mps: ArrayLike, v_obs_mps: ArrayLike,
+                 length_obs_m: ArrayLike, width_obs_m: ArrayLike, vehicle: VehicleConfig,
+                 cfg: PlannerConfig) -> NDArray[np.bool_]:
+    """The collision rule, elementwise: lateral overlap and a short bumper-to-bumper gap.
+
+    ``dx``/``dy`` = AV minus obstacle, front bumpers. Overlap: |dy| < half the sum
+    of the widths + ``lateral_margin_m``. Gap: AV ahead (dx >= 0) -> dx - L_AV,
+    else -dx - L_obs; too short below ``safety_gap_m + safety_time_gap_s * v`` of
+    the one behind.
+    """
+    dx, dy = np.asarray(dx_m, dtype=float), np.asarray(dy_m, dtype=float)
+    overlap = np.abs(dy) < 0.5 * (vehicle.width_m + np.asarray(width_obs_m)) + cfg.lateral_margin_m
+    ahead = dx >= 0
+    gap = np.where(ahead, dx - vehicle.length_m, -dx - np.asarray(length_obs_m))
+    v_behind = np.where(ahead, v_obs_mps, v_av_mps)
+    return overlap & (gap < cfg.safety_gap_m + cfg.safety_time_gap_s * v_behind)
+
+
+@dataclass(frozen=True)
+class ClusterGrid:
+    """The sampling of eqs 5-6 and the sample times, shared with the reference loop."""
+
+    x_end_m: NDArray[np.float64]  # (M,) end distance x_e from the start
+    t_end_s: NDArray[np.float64]  # (N,) duration T
+    s: NDArray[np.float64]  # (K,) normalised risk/feasibility sample times in [0, 1]
+    post_tau_s: NDArray[np.float64]  # (P,) times after T of the post-horizon check
+
+    @classmethod
+    def from_config(cls, cfg: PlannerConfig) -> "ClusterGrid":
+        post = (np.arange(1, cfg.post_samples + 1) / cfg.post_samples * cfg.post_horizon_s
+                if cfg.post_horizon_s > 0 else np.zeros(0))
+        return cls(
+            x_end_m=np.linspace(cfg.d_min_m, cfg.d_max_m, cfg.num_d),
+            t_end_s=np.linspace(cfg.t_min_s, cfg.t_max_s, cfg.num_t),
+            s=np.linspace(0.0, 1.0, cfg.risk_samples),
+            post_tau_s=post,
+        )
+
+
+@dataclass(frozen=True)
+class QuinticTrajectory:
+    """One candidate: y(x - x0) with coefficients ``a`` and x(t - t0) - x0 with ``b``."""
+
+    x0_m: float
+    t0_s: float
+    a: NDArray[np.float64]  # (6,) ascending in x - x0
+    b: NDArray[np.float64]  # (6,) ascending in t - t0; b[0] = 0
+    x_end_m: float  # x_e, relative to x0
+    t_end_s: float  # T, duration
+    v_end_mps: float  # speed kept after T (v_comfort)
+    wheelbase_m: float
+
+    def sample(self, t_rel_s: float) -> VehicleState:
+        """State at ``t_rel_s`` after t0 (clamped at 0). Beyond T: the end state moving at v_end.
+
+        Heading atan(y'); speed ``x' sqrt(1 + y'^2)`` (the path speed; signed like x');
+        accel its time derivative; steer ``atan(L kappa)``.
+        """
+        t = max(float(t_rel_s), 0.0)
+        if t >= self.t_end_s:
+            y_end = float(quintic.evaluate(self.a, self.x_end_m))
+            return VehicleState(x_m=self.x0_m + self.x_end_m + self.v_end_mps * (t - self.t_end_s),
+                                y_m=y_end, heading_rad=0.0, speed_mps=self.v_end_mps)
+        xr = float(quintic.evaluate(self.b, t))
+        xd, xdd = (float(quintic.evaluate(self.b, t, order=r)) for r in (1, 2))
+        y, yp, ypp = (float(quintic.evaluate(self.a, xr, order=r)) for r in (0, 1, 2))
+        v, acc, kappa = motion_along_path(x_dot_mps=xd, x_ddot_mps2=xdd, slope=yp, slope_dx_per_m=ypp)
+        return VehicleState(x_m=self.x0_m + xr, y_m=y, heading_rad=math.atan(yp), speed_mps=float(v),
+                            accel_mps2=float(acc),
+                            steer_rad=float(steer_from_curvature(kappa, wheelbase_m=self.wheelbase_m)))
+
+    def motion(self, t_rel_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Vectorised (x, y, speed) at ``t_rel_s`` after t0, with the same clamping as :meth:`sample`."""
+        t = np.clip(np.asarray(t_rel_s, dtype=float), 0.0, None)
+        tc = np.minimum(t, self.t_end_s)
+        xr = quintic.evaluate(self.b, tc)
+        v = quintic.evaluate(self.b, tc, 1) * np.sqrt(1.0 + quintic.evaluate(self.a, xr, 1) ** 2)
+        after = t > self.t_end_s
+        xr = np.where(after, self.x_end_m + self.v_end_mps * (t - self.t_end_s), xr)
+        y = quintic.evaluate(self.a, np.minimum(xr, self.x_end_m))
+        return self.x0_m + xr, y, np.where(after, self.v_end_mps, v)
+
+    @property
+    def duration_s(self) -> float:
+        """T, the duration of the manoeuvre (same as ``t_end_s``)."""
+        return self.t_end_s
+
+    @property
+    def t_end_abs_s(self) -> float:
+        return self.t0_s + self.t_end_s
+
+
+@dataclass(frozen=True)
+class CandidateTable:
+    """Every candidate of one plan, flattened row-major over (m, n): index = m * N + n."""
+
+    m: NDArray[np.int64]
+    n: NDArray[np.int64]
+    x_end_m: NDArray[np.float64]
+    t_end_s: NDArray[np.float64]
+    U_yx: NDArray[np.float64]
+    U_xt: NDArray[np.float64]
+    U_risk: NDArray[np.float64]
+    U_total: NDArray[np.float64]
+    feasible: NDArray[np.bool_]
+    reason: NDArray[np.int8]  # index into REASONS
+    shape: tuple[int, int]  # (M, N)
+    x0_m: float
+    t0_s: float
+    yx_coeffs: NDArray[np.float64] = field(repr=False)  # (M, 6) a(m), ascending in x - x0
+    xt_coeffs: NDArray[np.float64] = field(repr=False)  # (M*N, 6) b(m, n), ascending in t - t0
+
+    COLUMNS = ("m", "n", "x_end_m", "t_end_s", "U_yx", "U_xt", "U_risk", "U_total", "feasible", "reason")
+
+    def grid(self, name: str) -> NDArray:
+        """A column as an (M, N) array (loss landscapes, Fig. 3)."""
+        return getattr(self, name).reshape(self.shape)
+
+    def to_frame(self):
+        """All candidates as a pandas DataFrame (reason as its name)."""
+        import pandas as pd  # lazy: the planner core does not need pandas
+
+        data = {c: getattr(self, c) for c in self.COLUMNS}
+        data["reason"] = pd.Categorical.from_codes(self.reason, categories=list(REASONS))
+        return pd.DataFrame(data)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Result of :meth:`ArrowClusterPlanner.plan`."""
+
+    ok: bool
+    chosen: int | None  # index into the candidate table, None when nothing is feasible
+    trajectory: QuinticTrajectory | None
+    candidates: CandidateTable
+    reasons: dict[str, int]  # candidates per reason code (sums to M * N)
+
+    @property
+    def losses(self) -> dict[str, float]:
+        """Loss terms of the chosen candidate (empty when not ok)."""
+        if self.chosen is None:
+            return {}
+        c = self.candidates
+        return {k: float(getattr(c, k)[self.chosen]) for k in ("U_yx", "U_xt", "U_risk", "U_total")}
+
+    @property
+    def best_loss(self) -> float:
+        """U_total of the chosen candidate (inf when nothing is feasible)."""
+        return math.inf if self.chosen is None else float(self.candidates.U_total[self.chosen])
+
+    def candidate_paths_frame(self, num_points: int = 50):
+        """:meth:`candidate_paths` in long format (Fig. 2): m, n, point, t_s, x_m, y_m, feasible, chosen."""
+        import pandas as pd  # lazy, as in CandidateTable.to_frame
+
+        c = self.candidates
+        x, y = self.candidate_paths(num_points)
+        mm, nn = c.shape
+        idx = np.arange(mm * nn).repeat(num_points)
+        return pd.DataFrame({
+            "m": c.m[idx], "n": c.n[idx], "point": np.tile(np.arange(num_points), mm * nn),
+            "t_s": (c.t_end_s[:, None] * np.linspace(0.0, 1.0, num_points)).ravel(),
+            "x_m": x.ravel(), "y_m": y.ravel(), "feasible": c.feasible[idx],
+            "chosen": idx == (-1 if self.chosen is None else self.chosen),
+        })
+
+    def candidate_paths(self, num_points: int = 50) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(x, y), each (M, N, num_points): every candidate sampled uniformly over its T."""
+        c = self.candidates
+        mm, nn = c.shape
+        t = c.t_end_s.reshape(mm, nn, 1) * np.linspace(0.0, 1.0, num_points)
+        xr = quintic.evaluate(c.xt_coeffs.reshape(mm, nn, 1, 6), t)
+        y = quintic.evaluate(c.yx_coeffs[:, None, None, :], xr)
+        return c.x0_m + xr, y
+
+
+def abort_trajectory(start: VehicleState, *, y_ramp_m: float, vehicle: VehicleConfig, duration_s: float,
+                     end_speed_mps: float | None = None, t_now_s: float = 0.0) -> QuinticTrajectory:
+    """A quintic from ``start`` back to the ramp-lane centre (y_ramp, level) in ``duration_s``.
+
+    Same boundary conditions as eq. 7 with y_target = y_ramp; the x-t end speed is
+    ``end_speed_mps`` (default: the current longitudinal speed) and the end distance
+    the one a linear speed change covers, ``T (x'_s + v_end) / 2`` (at least 1 m),
+    which keeps x(t) close to a constant acceleration. No safety check: prefer
+    ``planner.plan(start, y_target_m=y_ramp, ...)`` and use this as the fallback.
+    """
+    L = vehicle.wheelbase_m
+    y0, yp0, ypp0 = yx_start(start, wheelbase_m=L)
+    _, xd0, xdd0 = xt_start(start, wheelbase_m=L)
+    v_end = xd0 if end_speed_mps is None else end_speed_mps
+    x_end = max(duration_s * (xd0 + v_end) / 2.0, 1.0)
+    a = quintic.solve(p0=y0, v0=yp0, a0=ypp0, p1=y_ramp_m, v1=0.0, a1=0.0, T=x_end)
+    b = quintic.solve(p0=0.0, v0=xd0, a0=xdd0, p1=x_end, v1=v_end, a1=0.0, T=duration_s)
+    return QuinticTrajectory(x0_m=start.x_m, t0_s=t_now_s, a=a, b=b, x_end_m=x_end, t_end_s=duration_s,
+                             v_end_mps=v_end, wheelbase_m=L)
+
+
+def remainder_is_safe(trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour],
+                      planner: PlannerConfig, vehicle: VehicleConfig) -> bool:
+    """True when the rest of ``trajectory`` after ``t_from_s`` keeps the collision rule.
+
+    The obstacles' states are taken as "now" = ``t_from_s`` into the trajectory and
+    predicted as in the planner; the remainder is sampled at ``risk_samples`` times
+    up to T, then ``post_samples`` times over ``post_horizon_s`` at v_end on the end
+    lane. Only traffic is checked: the kinematics of an accepted plan do not change.
+    """
+    if not obstacles:
+        return True
+    T = trajectory.t_end_s
+    grid = ClusterGrid.from_config(planner)
+    t = np.concatenate([t_from_s + (T - t_from_s) * grid.s if t_from_s < T else np.zeros(0),
+                        max(T, t_from_s) + grid.post_tau_s])
+    x, y, v = trajectory.motion(t)
+    pred = predict(obstacles, t - t_from_s, model=planner.prediction)
+    hit = gap_conflict(dx_m=x - pred.x_m, dy_m=y - pred.y_m, v_av_mps=v, v_obs_mps=pred.speed_mps,
+                       length_obs_m=pred.length_m[:, None], width_obs_m=pred.width_m[:, None], vehicle=vehicle,
+                       cfg=planner)
+    return not bool(hit.any())
