@@ -47,7 +47,7 @@ def _within(measured: float, paper: float, tol: float) -> str:
 
 
 def _holds(measured: float, ok: Callable[[float], bool]) -> str:
-    if not math.isfinite(measured):
+    if math.isnan(measured):  # inf is a measurement here (TTC: never on a collision course)
         return NO_DATA
     return AGREES if ok(measured) else DIFFERS
 
@@ -111,8 +111,8 @@ def headline_claims(runs: pd.DataFrame, trajectories: pd.DataFrame | None) -> li
     else:
         q = b = math.nan
         n = "no rampctl trajectories output"
-    rows.append(ClaimResult("quintic_mean_curvature_rank", "Rank of the quintic's mean |curvature| (1 = lowest)", "rank",
-                            2.0, "2 (second-lowest)", q, "exactly 2", _holds(q, lambda v: v == 2), n))
-    rows.append(ClaimResult("bezier_peak_curvature_rank", "Rank of Bezier's peak |curvature| (1 = sharpest)", "rank",
-                            1.0, "1 (sharpest peaks)", b, "exactly 1", _holds(b, lambda v: v == 1), n))
+    rows.append(ClaimResult("quintic_mean_curvature_rank", "Rank of the quintic's mean |curvature| (1 = lowest)",
+                            "rank", 2.0, "2 (second-lowest)", q, "exactly 2", _holds(q, lambda v: v == 2), n))
+    rows.append(ClaimResult("bezier_peak_curvature_rank", "Rank of Bezier's peak |curvature| (1 = sharpest)",
+                            "rank", 1.0, "1 (sharpest peaks)", b, "exactly 1", _holds(b, lambda v: v == 1), n))
     return rows

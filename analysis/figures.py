@@ -7,6 +7,7 @@ sweep lacks what it needs; :func:`write_figures` then records why instead of fai
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
@@ -46,6 +47,16 @@ FIGURES = (
 )
 
 
+def draw_figure(name: str, data: SweepData) -> Figure:
+    """One figure by its file stem (see :data:`FIGURES`), in the project's style; raises
+    :class:`MissingData` when the sweep cannot show it."""
+    spec = next((f for f in FIGURES if f.name == name), None)
+    if spec is None:
+        raise KeyError(f"unknown figure {name!r} (known: {', '.join(f.name for f in FIGURES)})")
+    with styled():
+        return spec.draw(data)
+
+
 def write_figures(data: SweepData, out_dir: Path | None = None, *, formats: Sequence[str] = FORMATS,
                   only: Sequence[str] = ()) -> list[FigureNote]:
     """Draw every figure (or those named in ``only``) into ``out_dir`` (default ``SWEEP_DIR/figures``)."""
@@ -58,8 +69,10 @@ def write_figures(data: SweepData, out_dir: Path | None = None, *, formats: Sequ
             try:
                 fig = spec.draw(data)
             except MissingData as exc:
+                for ext in formats:  # an earlier run's file would show data this sweep does not have
+                    (out / f"{spec.name}.{ext}").unlink(missing_ok=True)
                 notes.append(FigureNote(spec.name, spec.title, (), f"skipped: {exc}"))
                 continue
             paths = save(fig, out, spec.name, formats)
-        notes.append(FigureNote(spec.name, spec.title, tuple(p.name for p in paths)))
+        notes.append(FigureNote(spec.name, spec.title, tuple(os.path.relpath(p, data.root) for p in paths)))
     return notes

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pandas as pd
 from matplotlib.figure import Figure
 
 from .load import MissingData, SweepData
@@ -11,7 +12,7 @@ from .style import trajectory_color, trajectory_label
 CURVATURE_SCALE = 1e3  # curvatures are ~1e-3 1/m: plotted in 1e-3 1/m
 
 
-def _require(data: SweepData, what: str):
+def _require(data: SweepData, what: str) -> pd.DataFrame:
     table = data.trajectories if what == "table" else data.trajectory_samples
     if table is None or table.empty:
         raise MissingData(f"no rampctl trajectories output in {data.trajectories_dir} "
@@ -52,14 +53,15 @@ def fig5_mean_curvature(data: SweepData) -> Figure:
     ax = fig.add_subplot()
     x = range(len(ranks))
     vals = ranks["mean_abs_curvature_1pm"] * CURVATURE_SCALE
-    bars = ax.bar(x, vals, color=[trajectory_color(m) for m in ranks.index], edgecolor="black", linewidth=0.6)
+    bars = ax.bar(x, vals, color=[trajectory_color(m) for m in ranks.index], edgecolor="black", linewidth=0.6,
+                  label="mean |curvature|")
     ax.scatter(x, ranks["max_abs_curvature_1pm"] * CURVATURE_SCALE, marker="_", s=300, color="black", zorder=3,
                label="peak |curvature|")
     for bar, v, r in zip(bars, vals, ranks["mean_rank"]):
         ax.annotate(f"{v:.3f}\n#{r}", (bar.get_x() + bar.get_width() / 2, v), xytext=(0, 3), textcoords="offset points",
                     ha="center", va="bottom", fontsize=7)
     ax.set_xticks(list(x), [trajectory_label(m) for m in ranks.index])
-    ax.set_ylabel("mean |curvature| [$10^{-3}$ 1/m]")
+    ax.set_ylabel("|curvature| [$10^{-3}$ 1/m]")
     ax.set_ylim(0, max(vals.max(), (ranks["max_abs_curvature_1pm"] * CURVATURE_SCALE).max()) * 1.2)
     ax.grid(axis="x", visible=False)
     ax.legend(loc="upper left")

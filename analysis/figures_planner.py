@@ -38,12 +38,22 @@ def draw_road(ax: Axes, layout: Layout) -> None:
     ax.text(layout.ramp_length_m, bottom - w / 2 - 0.4, "ramp end", ha="center", va="top", fontsize=7, color="#555555")
 
 
+def _example_run(data: SweepData) -> str:
+    """A proposed run with its candidate curves if any has them, else any proposed run."""
+    for needs in (("candidate_paths.parquet",), ("candidates.parquet",), ()):
+        try:
+            return representative_run(data, "proposed", needs=needs)
+        except MissingData:
+            continue
+    raise MissingData("no complete proposed run")
+
+
 def fig2_trajectory(data: SweepData) -> Figure:
     """The AV's lane change on the road, its first plan's candidate curves, AV/FV/RV markers."""
-    run_id = representative_run(data, "proposed", needs=("candidates.parquet",))
-    steps = data.steps[data.steps["run_id"] == run_id].sort_values("t_rel_s")
-    paths = data.candidate_paths
-    paths = paths[paths["run_id"] == run_id] if "x_m" in paths else paths.iloc[0:0]
+    run_id = _example_run(data)
+    steps = data.run_table(run_id, "steps").sort_values("t_rel_s")
+    paths = data.run_table(run_id, "candidate_paths")  # absent in runs made before it was recorded
+    paths = paths if paths is not None else pd.DataFrame(columns=["m", "n", "x_m", "y_m", "feasible", "chosen"])
     layout = data.layout
     run = data.runs.set_index("run_id").loc[run_id]
 
@@ -125,8 +135,8 @@ def _outline_cells(ax: Axes, cells: pd.DataFrame, *, dx: float, dt: float) -> No
 def fig3_loss_landscapes(data: SweepData) -> Figure:
     """U_yx, U_xt, U_risk, U_total of every candidate of the first plan, over (x_e, T)."""
     run_id = representative_run(data, "proposed", needs=("candidates.parquet",))
-    cands = data.candidates[data.candidates["run_id"] == run_id]
-    if cands.empty:
+    cands = data.run_table(run_id, "candidates")
+    if cands is None or cands.empty:
         raise MissingData(f"{run_id}: candidates.parquet is empty")
     feasible = cands["feasible"].astype(bool)
     best = cands[feasible].nsmallest(1, "U_total")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
@@ -16,6 +17,15 @@ PAPER_DECISION = Stats(n=0, mean=1.24, median=1.25, std=0.10, min=1.12, max=1.37
 PAPER_SPEED_MPS = {"proposed": (22.27, 0.46), "apf": (17.94, 0.14)}  # mean, std
 LANE_CHANGE_WINDOW_S = (-3.0, 5.0)
 MIN_RUNS_SHOWN = 2  # a mean and std need two runs
+
+
+def _seed_offsets(runs: pd.DataFrame) -> pd.Series:
+    """Trials side by side within +-30 % of the distance spacing, so equal times stay visible."""
+    d = np.unique(runs["distance_m"].dropna())
+    spacing = float(np.min(np.diff(d))) if d.size > 1 else 1.0
+    rank = runs["seed"].rank(method="dense")
+    n = max(float(rank.max()), 1.0) if len(runs) else 1.0
+    return ((rank - 0.5) / n - 0.5) * 0.6 * spacing
 
 
 def fig6_decision_times(data: SweepData) -> Figure:
@@ -42,8 +52,7 @@ def fig6_decision_times(data: SweepData) -> Figure:
     ax_h.set_title(f"Distribution ({s.n} runs, std {s.std:.2f} s)")
 
     by = r.dropna(subset=["decision_time_s"]).groupby("distance_m")["decision_time_s"]
-    jitter = (r["seed"].rank(method="dense") - 1) * 0.15 if len(r) else 0
-    ax_d.scatter(r["distance_m"] + jitter - 0.15, r["decision_time_s"], s=12, color=method_color("proposed"),
+    ax_d.scatter(r["distance_m"] + _seed_offsets(r), r["decision_time_s"], s=12, color=method_color("proposed"),
                  alpha=0.5, label="one run")
     ax_d.errorbar(by.mean().index, by.mean(), yerr=by.std(ddof=1).fillna(0.0), color=method_color("proposed"),
                   lw=1.4, capsize=2, label="mean and std across trials")
@@ -67,16 +76,16 @@ def _ttc_figure(data: SweepData, align: Literal["start", "lane_change"]) -> Figu
                           (" that started a lane change" if align == "lane_change" else ""))
     fig = Figure(figsize=(9.0, 5.0), layout="constrained")
     ax, ax_n = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
-    for method in data.methods:
+    for i, method in enumerate(data.methods):
         p = prof[prof["method"] == method]
         if p.empty:
             continue
-        c = method_color(method)
+        c, z = method_color(method), 3 + len(data.methods) - i  # the first method (proposed) on top
         std = p["ttc_std_s"].fillna(0.0)
         ax.fill_between(p["t_s"], (p["ttc_mean_s"] - std).clip(lower=0), (p["ttc_mean_s"] + std).clip(upper=TTC_CAP_S),
                         color=c, alpha=0.15, lw=0)
-        ax.plot(p["t_s"], p["ttc_mean_s"], color=c, lw=1.6, label=f"{method_label(method)}: mean")
-        ax_n.plot(p["t_s"], p["n_runs"], color=c, lw=1.2)
+        ax.plot(p["t_s"], p["ttc_mean_s"], color=c, lw=1.6, zorder=z, label=f"{method_label(method)}: mean")
+        ax_n.plot(p["t_s"], p["n_runs"], color=c, lw=1.2, zorder=z)
     ax.axhline(TTC_SAFE_S, color=PAPER_COLOR, ls="--", lw=1.0, label=f"{TTC_SAFE_S:g} s threshold (paper)")
     if align == "start":
         ax.axvline(PAPER_DECISION.mean, color=PAPER_COLOR, ls=":", lw=1.0, label="paper: mean decision time")
@@ -132,7 +141,7 @@ def fig9_mean_speed(data: SweepData) -> Figure:
     ax_b.set_xticks(range(len(methods)), [method_label(m) for m in methods])
     ax_b.set_xlim(-0.6, len(methods) - 0.3)
     ax_b.set_ylabel("mean AV speed of a run [m/s]")
-    ax_b.legend(loc="lower left")
+    ax_b.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2)
     ax_b.grid(axis="x", visible=False)
     ax_b.set_title("Per method")
     for m in methods:

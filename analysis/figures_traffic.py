@@ -3,6 +3,8 @@ run per method, and the delay and braking of the vehicles behind the AV."""
 
 from __future__ import annotations
 
+from itertools import cycle
+
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
@@ -12,10 +14,13 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .load import AV_ID, MissingData, SweepData, representative_run
+from .metrics import ROAD_END_MARGIN_M
 from .style import PAPER_COLOR, VEHICLE_COLORS, method_color, method_label
 from .traffic import HARD_BRAKE_MPS2, follower_metrics, followers, time_space
 
 SPEED_CMAP = "viridis"
+# for the vehicles around the AV: no red, which is the AV's
+OTHER_COLORS = ("#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#e377c2")
 
 
 def comparable_runs(data: SweepData) -> dict[str, str]:
@@ -109,8 +114,34 @@ def fig11_traffic_behind(data: SweepData) -> Figure:
         ax.set_ylabel(ylabel)
         ax.set_title(title)
         ax.grid(axis="x", visible=False)
-    axes[1].axhline(HARD_BRAKE_MPS2, color=PAPER_COLOR, ls="--", lw=1.0, label=f"hard braking ({HARD_BRAKE_MPS2:g} m/s$^2$)")
+    axes[1].axhline(HARD_BRAKE_MPS2, color=PAPER_COLOR, ls="--", lw=1.0,
+                    label=f"hard braking ({HARD_BRAKE_MPS2:g} m/s$^2$)")
     axes[1].legend(loc="lower right")
     fig.suptitle("Vehicles behind the AV (from SUMO's FCD): time lost against their speed when first seen, "
                  "and hardest braking")
+    return fig
+
+
+def follower_speeds(data: SweepData) -> Figure:
+    """Speed over time of every vehicle behind the AV in one comparable run per method
+    (the AV in its colour, without the road-end step where SUMO stops it): who slowed down, and when."""
+    runs = comparable_runs(data)
+    follow = followers(data.fcd, step_s=data.layout.step_s)
+    fcd = data.fcd
+    follow = follow[follow["run_id"].isin(list(runs.values()))]
+    colors = dict(zip(sorted(follow["vehicle_id"].unique()), cycle(OTHER_COLORS)))  # a vehicle keeps its colour
+    fig = Figure(figsize=(4.0 * len(runs), 3.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(runs), sharey=True))
+    for ax, (m, rid) in zip(axes, runs.items()):
+        ts = time_space(fcd, rid)
+        ids = follow.loc[follow["run_id"] == rid, "vehicle_id"]
+        for vid, v in ts[ts["vehicle_id"].isin(ids)].groupby("vehicle_id"):
+            ax.plot(v["t_rel_s"], v["speed_mps"], lw=1.0, color=colors[vid], label=str(vid))
+        av = ts[(ts["vehicle_id"] == AV_ID) & (ts["x_m"] < data.layout.main_length_m - ROAD_END_MARGIN_M)]
+        ax.plot(av["t_rel_s"], av["speed_mps"], color=VEHICLE_COLORS["av"], lw=2.2, label="AV")
+        ax.set_title(f"{method_label(m)}: {rid}", color=method_color(m))
+        ax.set_xlabel("time since the AV's start [s]")
+        ax.legend(loc="lower left", ncol=2, fontsize=7)
+    axes[0].set_ylabel("speed [m/s]")
+    fig.suptitle("Speeds of the vehicles behind the AV (and the AV)")
     return fig

@@ -79,12 +79,11 @@ def _read_json(path: Path) -> dict[str, Any]:
 
 def _clean_runs(runs: pd.DataFrame) -> pd.DataFrame:
     runs = runs.copy()
-    for c in NUMERIC_RUN_COLUMNS:
-        if c in runs:
-            runs[c] = pd.to_numeric(runs[c], errors="coerce").astype(float)
+    for c in NUMERIC_RUN_COLUMNS:  # present even when no run completed, so metrics need no special case
+        runs[c] = pd.to_numeric(runs[c], errors="coerce").astype(float) if c in runs else np.nan
     for c in BOOL_RUN_COLUMNS:  # null (failed run) -> False
         runs[c] = runs[c].map(lambda v: v is True or v is np.True_).astype(bool) if c in runs else False
-    runs["ok"] = runs["status"].eq("ok") if "status" in runs else False
+    runs["ok"] = runs["status"].eq("ok")
     return runs
 
 
@@ -114,14 +113,11 @@ class SweepData:
     def run_dir(self, run_id: str) -> Path:
         return self.root / "runs" / run_id
 
-    def summary(self, run_id: str) -> dict[str, Any]:
-        return _read_json(self.run_dir(run_id) / "summary.json")
-
-    def scenario_of(self, run_id: str) -> dict[str, Any]:
-        """The scenario a run was made with (its own copy, else the sweep's)."""
-        return _read_json(self.run_dir(run_id) / "scenario.json") or self.manifest.get("scenario", {})
-
     # -- per-run tables ------------------------------------------------------------------
+    def run_table(self, run_id: str, name: str) -> pd.DataFrame | None:
+        """One run's ``<name>.parquet`` (steps, events, candidates, ...); None when absent."""
+        return _read_parquet(self.run_dir(run_id) / f"{name}.parquet")
+
     def _concat(self, read: Callable[[Path], pd.DataFrame | None]) -> pd.DataFrame:
         parts = []
         for run_id, method in self.ok_runs[["run_id", "method"]].itertuples(index=False):

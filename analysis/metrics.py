@@ -104,20 +104,31 @@ def ttc_profile(steps: pd.DataFrame, runs: pd.DataFrame, *, align: Literal["star
     s = s.assign(k=np.rint(s["t_rel_s"] / step_s).astype(int), ttc=np.minimum(s["ttc_fv_s"], cap_s))
     g = s.groupby(["method", "k"])["ttc"]
     out = pd.DataFrame({"ttc_mean_s": g.mean(), "ttc_std_s": g.std(ddof=1), "n_runs": g.size()}).reset_index()
-    out["t_s"] = out.pop("k") * step_s
+    out["t_s"] = np.round(out.pop("k") * step_s, 9)  # 0.3, not 0.30000000000000004
     return out[cols]
 
 
 # -- per-run comfort from steps.parquet ---------------------------------------------------
-def comfort_metrics(steps: pd.DataFrame, *, step_s: float) -> pd.DataFrame:
+ROAD_END_MARGIN_M = 1.0  # the loop stops the run this close to the road end (controller.loop)
+
+
+def comfort_metrics(steps: pd.DataFrame, *, step_s: float, road_end_x_m: float = math.inf) -> pd.DataFrame:
     """Per run: peak |longitudinal jerk| (d a / dt of the AV's acceleration) and peak
     |lateral acceleration| (d^2 y / dt^2 in the road frame).
+
+    The step that reaches the road end (within :data:`ROAD_END_MARGIN_M` of
+    ``road_end_x_m``) is left out: SUMO emergency-stops the AV at the end of its route
+    there, so its speed and acceleration are SUMO's, not the method's (up to ~140 m/s^2).
 
     Lateral values are NaN for runs whose AV moved laterally by more than
     :data:`LATERAL_JUMP_M` in one step: SUMO's own lane change (method ``sumo``) moves the
     car to the next lane in a single step, so its lateral acceleration is not a manoeuvre's.
     """
+    columns = ["run_id", "method", "peak_jerk_mps3", "peak_lat_accel_mps2", "lateral_jump"]
+    if steps.empty:
+        return pd.DataFrame(columns=columns)
     rows = []
+    steps = steps[steps["av_x_m"] < road_end_x_m - ROAD_END_MARGIN_M]
     for run_id, r in steps.sort_values(["run_id", "t_rel_s"]).groupby("run_id", sort=False):
         a = r["av_accel_mps2"].to_numpy(float)
         y = r["av_y_m"].to_numpy(float)
@@ -128,7 +139,7 @@ def comfort_metrics(steps: pd.DataFrame, *, step_s: float) -> pd.DataFrame:
                      "peak_jerk_mps3": float(np.nanmax(jerk)),
                      "peak_lat_accel_mps2": math.nan if jumped else float(np.nanmax(lat)),
                      "lateral_jump": jumped})
-    return pd.DataFrame(rows, columns=["run_id", "method", "peak_jerk_mps3", "peak_lat_accel_mps2", "lateral_jump"])
+    return pd.DataFrame(rows, columns=columns)
 
 
 # -- per-run surrogate safety from SUMO's SSM device ---------------------------------------

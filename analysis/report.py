@@ -34,7 +34,7 @@ class FigureNote:
 
     name: str
     title: str
-    files: tuple[str, ...]
+    files: tuple[str, ...]  # relative to the sweep directory
     note: str | None = None
 
 
@@ -48,9 +48,10 @@ def fmt(value: float, digits: int = 2) -> str:
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return lines
+    def line(cells: Sequence[str]) -> str:
+        return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"  # "|x|" must not end a cell
+
+    return [line(header), "|" + "|".join("---" for _ in header) + "|", *(line(r) for r in rows)]
 
 
 def coverage(data: SweepData) -> pd.DataFrame:
@@ -85,13 +86,14 @@ def _header(data: SweepData) -> list[str]:
     dists = grid.get("distances_m") or sorted(data.runs["distance_m"].dropna().unique())
     seeds = grid.get("seeds") or sorted(data.runs["seed"].dropna().unique())
     lines = [f"# Paper versus measured: `{data.root}`", ""]
-    lines.append(f"- Scenario `{m.get('scenario', {}).get('name', '?')}`, sha256 `{str(m.get('scenario_sha256', '?'))[:12]}`"
-                 + (f", overrides: {', '.join(f'`{o}`' for o in m['overrides'])}" if m.get("overrides") else ""))
+    name, sha = m.get("scenario", {}).get("name", "?"), str(m.get("scenario_sha256", "?"))[:12]
+    overrides = f", overrides: {', '.join(f'`{o}`' for o in m['overrides'])}" if m.get("overrides") else ""
+    lines.append(f"- Scenario `{name}`, sha256 `{sha}`{overrides}")
     if len(dists):
         lines.append(f"- Grid: methods {', '.join(data.methods)}; initial distance FV - AV "
                      f"{min(dists):g} to {max(dists):g} m ({len(dists)} values); {len(seeds)} trials (seeds) each")
-    lines.append(f"- Versions: package {versions.get('package_version', '?')}, SUMO {versions.get('sumo_version', '?')}; "
-                 f"sweep state: {m.get('state', '?')}")
+    lines.append(f"- Versions: package {versions.get('package_version', '?')}, "
+                 f"SUMO {versions.get('sumo_version', '?')}; sweep state: {m.get('state', '?')}")
     lines.append("- The paper's numbers come from its own MATLAB simulation; ours from SUMO co-simulation of the same "
                  "scenario (docs/paper-mapping.md lists every choice where the paper is silent).")
     return lines
@@ -144,7 +146,8 @@ def _definitions() -> list[str]:
             f"only for followers whose trip ended before the run; *hard braking*: below {HARD_BRAKE_MPS2:g} m/s^2.",
             "- **Comfort**: peak |jerk| = max |da/dt| of the AV's longitudinal acceleration; peak |lateral accel| = "
             "max |d^2y/dt^2| in the road frame. n/a for SUMO's own lane change (method `sumo`), which moves the car "
-            "to the next lane in one step."]
+            "to the next lane in one step. The step that reaches the road end is left out: SUMO emergency-stops "
+            "the AV at the end of its route there."]
 
 
 def _methods_section(summary: pd.DataFrame, methods: list[str]) -> list[str]:
@@ -178,8 +181,11 @@ def _figures_section(figures: Sequence[FigureNote]) -> list[str]:
         return []
     lines = ["", "## Figures", ""]
     for f in figures:
-        files = ", ".join(f"`figures/{p}`" for p in f.files) if f.files else "not drawn"
+        files = ", ".join(f"`{p}`" for p in f.files) if f.files else "not drawn"
         lines.append(f"- {f.title}: {files}" + (f" ({f.note})" if f.note else ""))
+        png = next((p for p in f.files if p.endswith(".png")), None)
+        if png:
+            lines += ["", f"  ![{f.title}]({png})", ""]
     return lines
 
 

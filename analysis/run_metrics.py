@@ -28,7 +28,7 @@ def run_metrics(data: SweepData) -> pd.DataFrame:
     parts = [
         ssm_metrics(data.ssm, ok["run_id"]),
         follower_metrics(followers(data.fcd, step_s=step), data.tripinfo, ok["run_id"]),
-        comfort_metrics(data.steps, step_s=step).drop(columns="method"),
+        comfort_metrics(data.steps, step_s=step, road_end_x_m=data.layout.main_length_m).drop(columns="method"),
     ]
     for part in parts:
         base = base.merge(part, on="run_id", how="left")
@@ -62,13 +62,17 @@ def _std(s: pd.Series) -> float:
     return float(v.std(ddof=1)) if v.size > 1 else math.nan
 
 
+def _present(s: pd.Series) -> np.ndarray:
+    return s.astype(float).dropna().to_numpy()  # inf kept: "never on a collision course" is a value
+
+
 def _median(s: pd.Series) -> float:
-    v = _finite(s)
+    v = _present(s)
     return float(np.median(v)) if v.size else math.nan
 
 
 def _min(s: pd.Series) -> float:
-    v = s.astype(float).dropna().to_numpy()  # inf kept: "never" is the smallest only when all are
+    v = _present(s)
     return float(v.min()) if v.size else math.nan
 
 

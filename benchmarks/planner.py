@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import statistics
 import time
 
@@ -84,7 +85,8 @@ def main() -> None:
         assert a.chosen == r.chosen and np.array_equal(a.candidates.reason, r.candidates.reason), n
 
     print(f"planner benchmark: {len(kwargs['obstacles'])} obstacles, 50 risk samples, "
-          f"{args.repeats} vectorised / {args.loop_repeats} loop plans per size, numpy {np.__version__}")
+          f"{args.repeats} vectorised / {args.loop_repeats} loop plans per size, numpy {np.__version__}, "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
     print(f"{'cluster':>8} {'cands':>6} | {'vec p10':>8} {'median':>8} {'p90':>8} {'plans/s':>8} {'us/cand':>8}"
           f" | {'tilted':>8} | {'loop med':>9} {'plans/s':>8} {'us/cand':>8} | {'speed-up':>8}")
     for n in SIZES:

@@ -75,7 +75,7 @@ class AVConfig:
     start_speed_mps: float = _f(22.0, 0.0, 100.0)  # paper: 22 m/s
     desired_speed_mps: float = _f(26.4, 0.1, 100.0)  # paper: "26,4" m/s
     fv_speed_mps: float = _f(22.0, 0.0, 100.0)  # FV's insertion speed
-    rv_gap_m: float = _f(20.0, 0.0, 1000.0)  # RV's front bumper this far behind the AV's
+    rv_gap_m: float = _f(30.0, 0.0, 1000.0)  # RV's front bumper this far behind the AV's
     rv_speed_mps: float = _f(22.0, 0.0, 100.0)
 
 
@@ -130,7 +130,7 @@ class PlannerConfig:
     post_horizon_s: float = _f(2.0, 0.0, 30.0)  # safety checked this long after the lane change ends
     lateral_done_m: float = _f(0.1, 0.0, 2.0)  # lane change complete within this of the main-lane centre
     post_samples: int = _f(10, 1, 1000)  # samples of the post_horizon_s safety check (the paper has none)
-    lateral_margin_m: float = _f(0.2, 0.0, 5.0)  # lateral overlap = |dy| < half-sum of widths + this; covers heading <~6 deg
+    lateral_margin_m: float = _f(0.5, 0.0, 5.0)  # overlap = |dy| < half-sum of widths + this: the test ignores body rotation, 4.5 m * sin(6 deg) = 0.47 m
     prediction: str = _f("constant_velocity", choices=("constant_velocity", "constant_acceleration"))  # how RV/FV move (paper: unspecified)
 
 

@@ -92,7 +92,7 @@ def _row(snap: Snapshot, method: Method, cmd_speed: float, overlap_ids: list[str
 
 
 def _snapshot(sim: Sim, t0: float, length: float, width: float) -> Snapshot | None:
-    av = sim.read(AV_ID)
+    av = sim.read_av()
     if av is None:
         return None
     return Snapshot(time_s=round(sim.time_s, 6), t_rel_s=round(sim.time_s - t0, 6), av=av.state, av_lane=av.lane,
@@ -163,8 +163,8 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
                 rv_held = False
             if on_step is not None:
                 on_step(sim, snap, method)
-            if snap.av.x_m >= sc.road.main_length_m - 1.0:
-                end_reason = "road_end"
+            if snap.av.x_m + snap.av.speed_mps * sc.run.step_s >= sc.road.main_length_m - 0.5:
+                end_reason = "road_end"  # the next step would leave the road
                 break
             if snap.t_rel_s >= sc.run.max_duration_s - 1e-9:
                 break

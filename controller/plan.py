@@ -50,7 +50,7 @@ def gap_conflict(*, dx_m: ArrayLike, dy_m: ArrayLike, v_av_mps: ArrayLike, v_obs
     return overlap & (gap < cfg.safety_gap_m + cfg.safety_time_gap_s * v_behind)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class ClusterGrid:
     """The sampling of eqs 5-6 and the sample times, shared with the reference loop."""
 
@@ -71,7 +71,7 @@ class ClusterGrid:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class QuinticTrajectory:
     """One candidate: y(x - x0) with coefficients ``a`` and x(t - t0) - x0 with ``b``."""
 
@@ -124,7 +124,7 @@ class QuinticTrajectory:
         return self.t0_s + self.t_end_s
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class CandidateTable:
     """Every candidate of one plan, flattened row-major over (m, n): index = m * N + n."""
 
@@ -159,7 +159,7 @@ class CandidateTable:
         return pd.DataFrame(data)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class Plan:
     """Result of :meth:`ArrowClusterPlanner.plan`."""
 

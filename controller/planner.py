@@ -12,7 +12,7 @@ replan mid-manoeuvre use the same code); one x(t) quintic per pair (m, n), from
 (0, v cos(phi), x'') to (x_e(m), v_comfort, 0) at T(n). A candidate is the pair
 (m, n): eq. 7 couples the samplings through the x-t end position x_e(m).
 
-Losses (eqs 8-11), in closed form from the coefficients:
+Losses, U_total (8) of U_yx (9), U_xt (10) and U_risk (11), in closed form:
 ``U_yx = sum_r w_yx_r int_0^x_e (y^(r))^2 dx`` (r = 1, 2, 3), ``U_xt`` likewise with
 ``int (x' - V_des)^2 dt = int x'^2 dt - 2 V_des x_e + V_des^2 T``, and
 ``U_risk = sum_i 1 / (1 - exp(-d_i))`` with ``d_i = min_k p1 dy_ik^2 + p2 dx_ik^2``
@@ -29,8 +29,8 @@ curvature (steering) and lateral acceleration limits at the samples
 more over ``post_horizon_s`` after T, at v_comfort on y_target) the AV and an
 obstacle overlap laterally (|dy| < half-sum of widths + ``lateral_margin_m``) with
 a bumper-to-bumper gap below ``safety_gap_m + safety_time_gap_s * v_behind``.
-Positions are front bumpers (SUMO's convention); the small heading is ignored in
-the overlap test, the lateral margin covers it.
+Positions are front bumpers (SUMO's convention); the overlap test ignores the
+bodies' rotation, which the lateral margin covers (0.5 m: a 4.5 m body at 6 deg).
 
 Implementation: all M x N candidates at once, with everything that depends only
 on the configuration built in ``__init__``. The solves are linear in the boundary
@@ -56,7 +56,7 @@ from collections.abc import Sequence
 import math
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import DTypeLike, NDArray
 
 from . import quintic
 from .config import PlannerConfig, VehicleConfig
@@ -93,7 +93,7 @@ class ArrowClusterPlanner:
     """Vectorised arrow cluster (eqs 5-11); see the module docstring."""
 
     def __init__(self, planner: PlannerConfig, vehicle: VehicleConfig, *,
-                 sample_dtype: type = np.float32) -> None:
+                 sample_dtype: DTypeLike = np.float32) -> None:
         if planner.d_max_m < planner.d_min_m or planner.t_max_s < planner.t_min_s:
             raise ValueError("planner: d_max_m >= d_min_m and t_max_s >= t_min_s required")
         self.cfg, self.vehicle = planner, vehicle
@@ -128,7 +128,7 @@ class ArrowClusterPlanner:
         self._a_table = (a_basis * xe[:, None] ** -j).reshape(4, -1)  # un-normalised a(m) for the table
         self._b_table = (b_basis * T[None, :, None] ** -j).reshape(4, -1)  # un-normalised b(m, n)
 
-        # --- losses (eqs 10-11) as quadratic forms: int_0^D (p^(r))^2 = D^(1-2r) beta^T Q_r(1) beta
+        # --- losses (eqs 9-10) as quadratic forms: int_0^D (p^(r))^2 = D^(1-2r) beta^T Q_r(1) beta
         r_pow = np.array([1.0, 3.0, 5.0])
         w_yx = np.array([planner.w_yx_1, planner.w_yx_2, planner.w_yx_3])
         self._g_yx = _quadratic_forms(a_basis, w_yx[:, None] / xe[None, :] ** r_pow[:, None]).reshape(M, 16)
@@ -170,11 +170,14 @@ class ArrowClusterPlanner:
 
         # --- buffers, sample layout (k, n, m). Buffers that are dead by the time the next
         # stage starts are reused (the working set then stays near the L2 cache size):
-        # pow (u powers) -> mot (motion), y_mk (y per m) -> q, r, t -> -t_gap v.
+        # pow (u powers) -> mot (motion) -> dx (obstacles), y_mk (y per m) -> q, r, t -> -t_gap v,
+        # kin (x', x'', y', y'') -> dy (obstacles).
         E = K * N * M
-        self._z = np.empty((n_x + 2 * K * N, M), dtype=dt)
-        self._x = self._z[:n_x].reshape(kx, N, M)  # x~: scaled, relative to x_s
-        self._xd_xdd = self._z[n_x:].reshape(2, K, N, M)
+        # x' and x'' at the samples; x~ itself is only needed against obstacles, where it
+        # comes out of the obstacle matmul (rows [:n_x] of the left factor)
+        self._n_x = n_x
+        self._kin = np.empty((4, K, N, M), dtype=dt)  # x', x'', y', y'' (contiguous: reused for dy)
+        self._xd_xdd, self._yd = self._kin[:2], self._kin[2:]
         self._pow = np.empty((6, M, K * N), dtype=dt)  # u^1..u^5, 1
         self._pow[5] = 1.0
         self._mot = self._pow[:4].reshape(4, K, N, M)  # rows of _MOTION: v, a_t, kappa, a_lat
@@ -184,14 +187,13 @@ class ArrowClusterPlanner:
         self._neg_tv = flat[: kx * N * M].reshape(kx, N, M)  # -s_x t_gap v_AV (after the motion stage)
         self._neg_tv_post = -sx * planner.safety_time_gap_s * planner.v_comfort_mps
         self._ys = np.empty((kx, N, M), dtype=dt)  # y~, post rows = y_target
-        self._yd = np.empty((2, K, N, M), dtype=dt)  # y', y''
 
         self._fails = np.empty((len(REASONS), N, M), dtype=bool)  # REASONS[1:] rows, then "ok" = True
         self._fails[-1] = True
         self._fail_tmp = np.empty((4, N, M), dtype=bool)
         self._code_of_row = np.array(list(range(1, len(REASONS))) + [0], dtype=np.int8)
         self._obs_cap = 0
-        self._grow(4)
+        self._grow(3)  # FV, RV and the ramp leader; more obstacles reallocate
         mi, ni = np.meshgrid(np.arange(M), np.arange(N), indexing="ij")
         self._m_idx, self._n_idx = mi.ravel(), ni.ravel()
         self._xe_col, self._t_col = xe[mi].ravel(), T[ni].ravel()
@@ -204,7 +206,11 @@ class ArrowClusterPlanner:
             return
         _, N, M = self._ys.shape
         shape = (count, self._kx, N, M)
-        self._dx, self._dy = (np.empty(shape, dtype=self._dt) for _ in range(2))
+        # dx and dy reuse the memory of u^1..u^5 / the motion rows (the row of ones stays) and
+        # of the kinematics, free by then, unless there are too many obstacles
+        size = math.prod(shape)
+        self._dx, self._dy = (spare[:size].reshape(shape) if size <= spare.size else np.empty(shape, dtype=self._dt)
+                              for spare in (self._pow[:5].reshape(-1), self._kin.reshape(-1)))
         self._b1, self._b2 = (np.empty(shape, dtype=bool) for _ in range(2))
         self._obs_rhs = np.empty((count, 4, M), dtype=self._dt)  # (x_e, 1, -vx~, rear~ - x~0) per obstacle
         self._obs_rhs[:, :2] = self._c_x
@@ -231,7 +237,7 @@ class ArrowClusterPlanner:
 
         # samples: x~, x', x'' (k, n, m); u = x / x_e (m, k n) and its powers; y~, y', y''
         np.matmul(np.array(c_x[1:4], dtype=dt), self._f_tab, out=self._lhs[1])
-        np.matmul(self._lhs[:2].T, self._c_x, out=self._z)
+        np.matmul(self._lhs[:2, self._n_x:].T, self._c_x, out=self._xd_xdd.reshape(-1, M))
         p = self._pow
         np.matmul(self._c_u, self._lhs[:2, : K * N], out=p[0])
         np.multiply(p[0], p[0], out=p[1])
@@ -249,8 +255,8 @@ class ArrowClusterPlanner:
 
         # losses: closed-form quadratic forms (float64), (M, N)
         cy, cx = np.asarray(c_y), np.asarray(c_x)
-        u_yx = self._g_yx @ np.outer(cy, cy).ravel()
-        u_xt = (self._g_xt @ np.outer(cx, cx).ravel()).reshape(M, N)
+        u_yx = self._g_yx @ (cy[:, None] * cy).ravel()
+        u_xt = (self._g_xt @ (cx[:, None] * cx).ravel()).reshape(M, N)
         u_risk = risk_term(d_min.astype(float)).sum(axis=0).T if d_min is not None else np.zeros((M, N))
 
         # one reason per candidate: the first failing row (REASONS order), "ok" when none
@@ -299,30 +305,38 @@ class ArrowClusterPlanner:
         kx, cfg, veh, dt = self._kx, self.cfg, self.vehicle, self._dt
         sx, sy, tg = self._sx, self._sy, cfg.safety_time_gap_s
         self._grow(O)
-        st = np.array([(o.state.x_m, o.state.y_m, o.state.heading_rad, o.state.speed_mps, o.length_m, o.width_m)
-                       for o in obstacles], dtype=float)
-        x0, y0, h, v, length, width = st.T
+        # per-obstacle scalars in plain Python (a handful of obstacles: cheaper than numpy calls).
+        # Gap rule, front bumpers: violation if -(L_o + gap + tg v_AV) < dx < L_AV + gap + tg v_o;
+        # with dxr = dx + (L_o + gap) (scaled): dxr > -tg v_AV and dxr < hi + (L_o + gap).
+        front = veh.length_m + cfg.safety_gap_m
+        rows = []
+        for o in obstacles:
+            ob = o.state
+            rear = sx * (o.length_m + cfg.safety_gap_m)
+            rows.append((-sx * ob.speed_mps * math.cos(ob.heading_rad), rear - sx * (ob.x_m - start.x_m),
+                         sy * ob.y_m, sy * ob.speed_mps * math.sin(ob.heading_rad),
+                         sx * (front + tg * ob.speed_mps) + rear,
+                         (sy * (0.5 * (veh.width_m + o.width_m) + cfg.lateral_margin_m)) ** 2, rear))
+        par = np.array(rows)  # (O, 7): -vx~, rear~ - x~0, y~0, vy~, hi, w~^2, rear~
         col = (O, 1, 1, 1)
         rhs = self._obs_rhs[:O]
-        # gap rule, front bumpers: violation if -(L_o + gap + tg v_AV) < dx < L_AV + gap + tg v_o;
-        # with dxr = dx + (L_o + gap) (scaled): dxr > -tg v_AV and dxr < hi + (L_o + gap)
-        rear = sx * (length + cfg.safety_gap_m)
-        if cfg.prediction == "constant_velocity":  # affine in t: dxr = x_e H + F - vx~ t - x~0 + rear~
-            rhs[:, 2] = (-sx * v * np.cos(h))[:, None]
-            rhs[:, 3] = (rear - sx * (x0 - start.x_m))[:, None]
-            vy = v * np.sin(h)
-            y_obs = (sy * y0).reshape(col) if not vy.any() else \
-                (sy * (y0[:, None, None] + vy[:, None, None] * self._pred_times))[..., None]
-            hi = (sx * (veh.length_m + cfg.safety_gap_m + tg * v) + rear).reshape(col)
-            x_obs = None
+        w2, rear = par[:, 5].reshape(col).astype(dt), par[:, 6].reshape(col)
+        if cfg.prediction == "constant_velocity":  # affine in t: dxr = x_e H + F - vx~ t + (rear~ - x~0)
+            rhs[:, 2:] = par[:, :2, None]
+            lateral = par[:, 3].any()
+            y_obs = (par[:, 2:3, None] + par[:, 3:4, None] * self._pred_times)[..., None] if lateral else \
+                par[:, 2].reshape(col)
+            hi, x_obs = par[:, 4].reshape(col), None
         else:
             pred = predict(obstacles, self._pred_times, model=cfg.prediction)
             rhs[:, 2] = 0.0
-            rhs[:, 3] = rear[:, None]
+            rhs[:, 3] = par[:, 6:7]
             x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m[..., None]
-            hi = (sx * (veh.length_m + cfg.safety_gap_m + tg * pred.speed_mps) + rear[:, None, None])[..., None]
-        w2 = (sy * (0.5 * (veh.width_m + width) + cfg.lateral_margin_m)) ** 2
+            hi = (sx * (front + tg * pred.speed_mps) + par[:, 6, None, None])[..., None]
 
+        neg_tv = self._neg_tv  # -t_gap v_AV~; after this the motion buffer is free for dx
+        np.multiply(self._mot[0], -sx * tg, out=neg_tv[:K])
+        neg_tv[K:] = self._neg_tv_post
         dxr, dy = self._dx[:O], self._dy[:O]
         b1, b2 = self._b1[:O], self._b2[:O]
         np.matmul(self._lhs[:, : kx * N].T, rhs, out=dxr.reshape(O, kx * N, M))
@@ -330,18 +344,15 @@ class ArrowClusterPlanner:
             dxr -= x_obs[..., None].astype(dt)
         np.subtract(self._ys, y_obs.astype(dt), out=dy)
         np.multiply(dy, dy, out=dy)  # dy~^2 from here on
-        np.less(dy, w2.reshape(col).astype(dt), out=b1)
+        np.less(dy, w2, out=b1)
         np.less(dxr, hi.astype(dt), out=b2)
         b1 &= b2
-        neg_tv = self._neg_tv  # the motion stage is done with this memory
-        np.multiply(self._mot[0], -sx * tg, out=neg_tv[:K])
-        neg_tv[K:] = self._neg_tv_post
         np.greater(dxr, neg_tv, out=b2)
         b1 &= b2
         hit = b1.reshape(O * kx, N * M).any(axis=0).reshape(N, M)
         # risk distance over the K samples only (the post rows serve the gap test), in place
         dx, dyk = dxr[:, :K], dy[:, :K]
-        dx -= rear.reshape(col).astype(dt)
+        dx -= rear.astype(dt)
         if self._use_x:
             np.multiply(dx, dx, out=dx)
             if self._use_y:

@@ -1,12 +1,12 @@
 """Per-candidate reference loop over eqs 5-11 (tests and benchmark baseline).
 
-Written for clarity, not speed: one candidate (m, n) at a time, with the generic
-:mod:`controller.quintic` solve, evaluation and integrals in un-normalised
-coefficients, :func:`controller.vehicle.motion_along_path` and
-:meth:`controller.vehicle.Limits.violation`, obstacles predicted per candidate, and
-the gap rule (:func:`controller.plan.gap_conflict`) applied sample by sample. It
-shares with :class:`controller.planner.ArrowClusterPlanner` only the sampling grid,
-the risk term and the result types (the vectorised planner folds the gap rule into
+Written for clarity, not speed: one candidate (m, n) at a time, numpy only over that
+candidate's samples, with the generic :mod:`controller.quintic` solve, evaluation
+and integrals in un-normalised coefficients, :func:`controller.vehicle.motion_along_path`,
+:meth:`controller.vehicle.Limits.violation`, the obstacles predicted per candidate
+and the gap rule :func:`controller.plan.gap_conflict` per obstacle. It shares with
+:class:`controller.planner.ArrowClusterPlanner` only the sampling grid, the risk
+term and the result types (the vectorised planner folds the gap rule into
 thresholds on one matmul), so agreement between the two checks the vectorisation.
 """
 
@@ -65,13 +65,11 @@ def plan_reference(planner: PlannerConfig, vehicle: VehicleConfig, start: Vehicl
                     u_risk += float(risk_term(np.min(planner.p1 * dy ** 2 + planner.p2 * dx ** 2)))
                     common = dict(length_obs_m=pred.length_m[i], width_obs_m=pred.width_m[i], vehicle=vehicle,
                                   cfg=planner)
-                    for k in range(t.size):  # the candidate's samples, one at a time
-                        hit = hit or bool(gap_conflict(dx_m=dx[k], dy_m=dy[k], v_av_mps=v[k],
-                                                       v_obs_mps=pred.speed_mps[i, k], **common))
-                    for p in range(grid.post_tau_s.size):  # then at v_comfort on the target lane
-                        hit = hit or bool(gap_conflict(dx_m=x_post[p] - post.x_m[i, p],
-                                                       dy_m=y_target_m - post.y_m[i, p], v_av_mps=vc,
-                                                       v_obs_mps=post.speed_mps[i, p], **common))
+                    # the candidate's samples, then post_horizon_s at v_comfort on the target lane
+                    hit = hit or bool(gap_conflict(dx_m=dx, dy_m=dy, v_av_mps=v, v_obs_mps=pred.speed_mps[i],
+                                                   **common).any())
+                    hit = hit or bool(gap_conflict(dx_m=x_post - post.x_m[i], dy_m=y_target_m - post.y_m[i],
+                                                   v_av_mps=vc, v_obs_mps=post.speed_mps[i], **common).any())
             if start.x_m + x_e > x_limit_m:
                 reason = "x_limit"
             else:

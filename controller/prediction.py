@@ -27,7 +27,7 @@ from .state import Neighbour
 MODELS = ("constant_velocity", "constant_acceleration")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class Prediction:
     """Predicted front-bumper positions and speeds, shape (num_obstacles, *times.shape)."""
 

@@ -10,7 +10,7 @@ duration T for c3..c5. In normalised time u = s/T the system matrix is the same
 for every T, so its inverse is a constant (``_END_INV``): :func:`solve_unit` returns
 the normalised coefficients beta_j = c_j T^j and :func:`solve` rescales them.
 
-Integrals (eqs 10-11): the paper's "length", "curvature" and "curvature variation"
+Integrals (eqs 9-10): the paper's "length", "curvature" and "curvature variation"
 terms are integrals of the squared 1st, 2nd and 3rd derivative. For a polynomial
 ``int_0^T (p^(r))^2 ds = c^T Q_r(T) c`` with
 ``Q_r[i, j] = i!/(i-r)! * j!/(j-r)! * T^(i+j-2r+1) / (i+j-2r+1)`` (i, j >= r), exact,
@@ -97,7 +97,7 @@ def q_matrix(T: ArrayLike, order: int) -> NDArray[np.float64]:
 
 
 def integral_sq_derivative(coeffs: ArrayLike, T: ArrayLike, order: int) -> NDArray[np.float64]:
-    """``int_0^T (p^(order)(s))^2 ds`` in closed form (eqs 10-11), batched."""
+    """``int_0^T (p^(order)(s))^2 ds`` in closed form (eqs 9-10), batched."""
     c = np.asarray(coeffs, dtype=float)
     q = q_matrix(T, order)
     return np.einsum("...i,...ij,...j->...", c, q, c)

@@ -234,6 +234,19 @@ class Sim:
             return None
         return self._neighbour(vid, vals)
 
+    def read_av(self) -> Neighbour | None:
+        """The AV after the last step, with its speed and acceleration as SUMO reports
+        them now: subscriptions (and FCD) are taken at the end of the step, before
+        :meth:`report_av_speed` corrects the displacement-derived speed."""
+        av = self.read(AV_ID)
+        if av is None:
+            return None
+        st = av.state
+        fresh = VehicleState(x_m=st.x_m, y_m=st.y_m, heading_rad=st.heading_rad,
+                             speed_mps=float(self.k.vehicle.getSpeed(AV_ID)),
+                             accel_mps2=float(self.k.vehicle.getAcceleration(AV_ID)))
+        return Neighbour(vid=AV_ID, lane=av.lane, state=fresh, length_m=av.length_m, width_m=av.width_m)
+
     def surroundings(self) -> tuple[Neighbour, ...]:
         ctx = self.k.vehicle.getContextSubscriptionResults(AV_ID) or {}
         return tuple(self._neighbour(vid, vals) for vid, vals in sorted(ctx.items()) if vid != AV_ID)

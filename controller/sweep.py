@@ -211,12 +211,21 @@ def _cmd_sweep(a: argparse.Namespace) -> int:
     return 1 if result.n_failed else 0
 
 
+_EXAMPLES = """examples:
+  rampctl sweep scenarios/paper.toml --out results/paper --resume
+  rampctl sweep scenarios/paper.toml --set "sweep.methods=['proposed','sumo']" --set sweep.trials=20
+  rampctl sweep scenarios/paper.toml --set 'sweep.axes={"decision.threshold_s"=[0.1,0.18,0.3]}'
+  rampctl sweep scenarios/paper.toml --scheduler tcp://10.0.0.5:8786   # dask worker ... --nthreads 1
+"""
+
+
 def register_cli(sub: Any, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:
     p = sub.add_parser("sweep", help="run the scenario's [sweep] grid headless (local processes or Dask)",
                        description="Run every point of the scenario's [sweep] grid (distances x trials x methods "
                                    "x sweep.axes) into DIR/runs/<run_id>/, then DIR/runs.parquet and "
                                    "DIR/manifest.json. Exit 0: all ok; 1: some runs failed; 2: bad input; "
-                                   "130: interrupted.")
+                                   "130: interrupted.",
+                       epilog=_EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     scenario_args(p)
     p.add_argument("--out", metavar="DIR", default=None, help="output directory (default: results/<scenario name>)")
     where = p.add_mutually_exclusive_group()

@@ -325,3 +325,15 @@ def test_infinite_x_limit_means_no_limit():
     assert plan.reasons["x_limit"] == 0 and plan.ok
     with pytest.raises(ValueError):
         planner.plan(RAMP_START, **_kwargs(x_limit_m=math.nan))
+
+
+@pytest.mark.parametrize("count", [1, 4, 5, 9])
+def test_reused_buffers_do_not_leak_between_plans(count):
+    """Scratch memory is shared between stages and plans; every plan must still equal the reference."""
+    obstacles = [_nb(f"o{i}", i % 2, 30.0 + 9.0 * i, -3.5 * (1 - i % 2), 19.0 + 0.5 * i) for i in range(count)]
+    planner = ArrowClusterPlanner(SMALL, VEH, sample_dtype=np.float64)
+    for start, obs in ((MIDWAY, obstacles), (RAMP_START, obstacles[:1]), (MIDWAY, obstacles), (RAMP_START, [])):
+        vec = planner.plan(start, **_kwargs(obs))
+        ref = plan_reference(SMALL, VEH, start, **_kwargs(obs))
+        np.testing.assert_array_equal(vec.candidates.reason, ref.candidates.reason)
+        np.testing.assert_allclose(vec.candidates.U_total, ref.candidates.U_total, rtol=1e-9)

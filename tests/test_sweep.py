@@ -1,7 +1,8 @@
 """rampctl sweep with real SUMO: layout, resume after kill -9 and Ctrl-C, failures, Dask.
 
-Grids are small (3 distances x 2 seeds, 5 s warm-up) so the whole file stays well under
-a minute or two on 2 cores.
+Grids are small (3 distances x 2 seeds, 5 s warm-up); the kill and Ctrl-C tests use 244
+``sumo`` runs of ~25 ms so that the sweep is still busy when it is stopped. The whole file
+takes ~45 s on 2 cores.
 """
 
 from __future__ import annotations

@@ -133,7 +133,7 @@ class ProposedMethod(Method):
             return
         self.n_aborts += 1
         self.phase = "abort"
-        back = self.planner.plan(self.state, y_target_m=self.sc.road.ramp_lane_y_m, x_limit_m=math.inf,
+        back = self.planner.plan(self.state, y_target_m=self.sc.road.ramp_lane_y_m, x_limit_m=self.sc.road.main_length_m,
                                  obstacles=snap.neighbours, desired_speed_mps=self.sc.av.desired_speed_mps,
                                  t_now_s=t)
         self.plan = back if back.ok else None

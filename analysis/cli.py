@@ -1,0 +1,73 @@
+"""``rampctl figures SWEEP_DIR``: the paper's figures and the paper-versus-measured report.
+
+Registered by :mod:`controller.cli` (it imports this module and calls :func:`register_cli`).
+Matplotlib loads only when the command runs, so other ``rampctl`` commands start fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+from controller.errors import InputError
+
+FORMATS = ("png", "svg", "pdf")
+
+
+def _cmd_figures(a: argparse.Namespace) -> int:
+    from .figures import FIGURES, write_figures
+    from .load import load_sweep
+    from .report import write_report
+
+    known = [f.name for f in FIGURES]
+    unknown = [n for n in a.only if n not in known]
+    if unknown:
+        raise InputError(f"--only: unknown figure {unknown[0]!r} (known: {', '.join(known)})")
+    data = load_sweep(a.sweep_dir, trajectories_dir=a.trajectories)
+    out = Path(a.out) if a.out else data.root / "figures"
+    notes = write_figures(data, out, formats=tuple(dict.fromkeys(a.formats or ("png", "svg"))), only=a.only)
+    for n in notes:
+        print(f"{n.name}: {', '.join(str(data.root / f) for f in n.files)}" if n.files else f"{n.name}: {n.note}")
+    if not a.no_report:
+        print(f"report: {write_report(data, notes)}")
+    if a.notebooks:
+        return _run_notebooks(data.root)
+    return 0
+
+
+def _run_notebooks(sweep_dir: Path) -> int:
+    try:
+        from .notebook_exec import NotebookError, run_all
+    except ImportError:
+        raise InputError("--notebooks: needs nbclient, nbformat and ipykernel (pip install -e '.[test]')") from None
+    try:
+        paths = run_all(sweep_dir, sweep_dir / "notebooks")
+    except NotebookError as exc:
+        print(f"rampctl figures: notebook failed: {exc}", file=sys.stderr)
+        return 1
+    for path in paths:
+        print(f"notebook: {path}")
+    return 0
+
+
+def register_cli(sub: Any, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:
+    """``scenario_args`` is unused: the sweep's manifest holds its scenario."""
+    p = sub.add_parser("figures", help="draw a sweep's figures (paper Figs 2-9) and write report.md",
+                       description="Draw SWEEP_DIR/figures/*.png and *.svg from the recorded runs (no simulation) "
+                                   "and write SWEEP_DIR/report.md and report.json: the paper's headline numbers "
+                                   "next to the measured ones, then what the paper does not report. Figures whose "
+                                   "data is missing are skipped with a note. Exit 2: SWEEP_DIR is not a sweep.")
+    p.add_argument("sweep_dir", metavar="SWEEP_DIR", help="output directory of rampctl sweep (has runs.parquet)")
+    p.add_argument("--trajectories", metavar="DIR", default=None,
+                   help="rampctl trajectories output for Figs 4-5 (default: SWEEP_DIR/trajectories)")
+    p.add_argument("--out", metavar="DIR", default=None, help="figures directory (default: SWEEP_DIR/figures)")
+    p.add_argument("--format", dest="formats", action="append", choices=FORMATS, default=None,
+                   help="file format, repeatable (default: png and svg)")
+    p.add_argument("--only", action="append", default=[], metavar="NAME",
+                   help="draw only this figure, e.g. fig6_decision_time; repeatable")
+    p.add_argument("--no-report", action="store_true", help="figures only")
+    p.add_argument("--notebooks", action="store_true",
+                   help="also execute analysis/notebooks/*.ipynb on SWEEP_DIR into SWEEP_DIR/notebooks/")
+    p.set_defaults(func=_cmd_figures)
