@@ -112,6 +112,7 @@ class PlannerConfig:
     t_max_s: float = _f(5.0, 0.1, 60.0)
     num_t: int = _f(20, 1, 400)  # N
     v_comfort_mps: float = _f(24.0, 0.0, 100.0)
+    v_end_band_mps: float = _f(3.0, 0.0, 100.0)  # x-t end speed = v_comfort clamped to start speed +- this
     risk_samples: int = _f(50, 2, 1000)
     replan_period_s: float = _f(0.1, 0.0, 100.0)
     w_yx: float = _f(1.0, 0.0, 1e9)

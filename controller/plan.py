@@ -50,6 +50,26 @@ def gap_conflict(*, dx_m: ArrayLike, dy_m: ArrayLike, v_av_mps: ArrayLike, v_obs
     return overlap & (gap < cfg.safety_gap_m + cfg.safety_time_gap_s * v_behind)
 
 
+def x_limit_fails(start: VehicleState, c_y: NDArray[np.float64], a_table: NDArray[np.float64],
+                  x_end_m: NDArray[np.float64], *, x_limit_m: float, clear_y_m: float | None) -> NDArray[np.bool_]:
+    """Per end distance x_e(m): does the y-x curve break the road-end limit?
+
+    Without ``clear_y_m``: the manoeuvre must end by ``x_limit_m`` (x_s + x_e <= x_limit).
+    With it: the curve must have crossed ``clear_y_m`` toward its target at ``x_limit_m``
+    (a ramp lane that ends only needs the AV's body to have left it, not to be on
+    the main-lane centre). ``a_table`` maps (y_s, y_t, y'_s, y''_s) to the (M, 6)
+    coefficients of y(x - x_s).
+    """
+    room = x_limit_m - start.x_m
+    late = x_end_m > room
+    if clear_y_m is None or not late.any():
+        return late
+    a = (np.asarray(c_y) @ a_table).reshape(x_end_m.size, 6)
+    y_at = quintic.evaluate(a, max(room, 0.0))
+    toward = 1.0 if c_y[1] >= c_y[0] else -1.0
+    return late & (toward * (y_at - clear_y_m) < 0.0)
+
+
 @dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class ClusterGrid:
     """The sampling of eqs 5-6 and the sample times, shared with the reference loop."""

@@ -60,7 +60,7 @@ from numpy.typing import DTypeLike, NDArray
 
 from . import quintic
 from .config import PlannerConfig, VehicleConfig
-from .plan import (REASONS, RISK_MIN_DISTANCE, CandidateTable, ClusterGrid, Plan, QuinticTrajectory,
+from .plan import (REASONS, x_limit_fails, RISK_MIN_DISTANCE, CandidateTable, ClusterGrid, Plan, QuinticTrajectory,
                    abort_trajectory, gap_conflict, remainder_is_safe, risk_term)
 from .prediction import predict
 from .state import Neighbour, VehicleState
@@ -185,7 +185,6 @@ class ArrowClusterPlanner:
         flat = self._y_mk.reshape(-1)
         self._q, self._r, self._t = (flat[i * E:(i + 1) * E].reshape(K, N, M) for i in range(3))
         self._neg_tv = flat[: kx * N * M].reshape(kx, N, M)  # -s_x t_gap v_AV (after the motion stage)
-        self._neg_tv_post = -sx * planner.safety_time_gap_s * planner.v_comfort_mps
         self._ys = np.empty((kx, N, M), dtype=dt)  # y~, post rows = y_target
 
         self._fails = np.empty((len(REASONS), N, M), dtype=bool)  # REASONS[1:] rows, then "ok" = True
@@ -217,14 +216,20 @@ class ArrowClusterPlanner:
         self._obs_cap = count
 
     def plan(self, start: VehicleState, *, y_target_m: float, x_limit_m: float, obstacles: Sequence[Neighbour],
-             desired_speed_mps: float, t_now_s: float = 0.0) -> Plan:
+             desired_speed_mps: float, t_now_s: float = 0.0, v_end_mps: float | None = None,
+             clear_y_m: float | None = None) -> Plan:
         """Build, score and check all M x N candidates from ``start``; pick the cheapest feasible.
 
         ``x_limit_m``: absolute x the manoeuvre must end by (x_s + x_e <= x_limit; ``inf``: no limit).
+        ``clear_y_m``: when given, a candidate need not end by ``x_limit_m``; it must only
+        have crossed ``clear_y_m`` (toward ``y_target_m``) there, e.g. the AV's body is out
+        of the ramp lane when that lane ends (see :func:`controller.plan.crosses_by`).
+        ``v_end_mps``: the x-t end speed (eq. 7's v_comfort; default the configured one).
         ``obstacles``: every vehicle to avoid (FV, RV, leaders ...), predicted over the horizon.
         """
+        v1 = self.cfg.v_comfort_mps if v_end_mps is None else v_end_mps
         vals = (start.x_m, start.y_m, start.heading_rad, start.speed_mps, start.accel_mps2, start.steer_rad,
-                y_target_m, desired_speed_mps, t_now_s)
+                y_target_m, desired_speed_mps, t_now_s, v1, 0.0 if clear_y_m is None else clear_y_m)
         if not all(math.isfinite(v) for v in vals) or math.isnan(x_limit_m):
             raise ValueError("plan: start state and arguments must be finite (x_limit_m may be inf)")
         cfg, dt = self.cfg, self._dt
@@ -233,9 +238,10 @@ class ArrowClusterPlanner:
         c_y = yx_start(start, wheelbase_m=self.vehicle.wheelbase_m)
         c_y = (c_y[0], y_target_m, c_y[1], c_y[2])  # (y_s, y_t, y'_s, y''_s)
         _, v0, a0 = xt_start(start, wheelbase_m=self.vehicle.wheelbase_m)
-        c_x = (1.0, v0, cfg.v_comfort_mps, a0, desired_speed_mps)  # (1, v0, v1, a0, V_des)
+        c_x = (1.0, v0, v1, a0, desired_speed_mps)  # (1, v0, v1, a0, V_des)
+        self._neg_tv_post = -self._sx * cfg.safety_time_gap_s * v1  # post-horizon rows drive at v1
 
-        # samples: x~, x', x'' (k, n, m); u = x / x_e (m, k n) and its powers; y~, y', y''
+        # samples: x', x'' (k, n, m); u = x / x_e (m, k n) and its powers; y~, y', y''
         np.matmul(np.array(c_x[1:4], dtype=dt), self._f_tab, out=self._lhs[1])
         np.matmul(self._lhs[:2, self._n_x:].T, self._c_x, out=self._xd_xdd.reshape(-1, M))
         p = self._pow
@@ -251,7 +257,7 @@ class ArrowClusterPlanner:
         self._ys[K:] = self._sy * y_target_m
 
         mot_max, mot_min = self._motion()
-        collision, d_min = self._traffic(start, y_target_m, obstacles)
+        collision, d_min = self._traffic(start, obstacles)
 
         # losses: closed-form quadratic forms (float64), (M, N)
         cy, cx = np.asarray(c_y), np.asarray(c_x)
@@ -261,13 +267,14 @@ class ArrowClusterPlanner:
 
         # one reason per candidate: the first failing row (REASONS order), "ok" when none
         fails = self._fails
-        fails[0] = (start.x_m + self.grid.x_end_m > x_limit_m)[None, :]
+        fails[0] = x_limit_fails(start, np.asarray(c_y), self._a_table, self.grid.x_end_m, x_limit_m=x_limit_m,
+                                 clear_y_m=clear_y_m)[None, :]
         np.less(mot_min, self._lo, out=fails[1:5])
         np.greater(mot_max, self._hi, out=self._fail_tmp)
         fails[1:5] |= self._fail_tmp
         fails[5] = False if collision is None else collision
         reason = self._code_of_row[fails.argmax(axis=0).T.ravel()]
-        return self._result(start, t_now_s, np.asarray(c_y), cx[:4], u_yx, u_xt, u_risk, reason)
+        return self._result(start, t_now_s, np.asarray(c_y), cx[:4], u_yx, u_xt, u_risk, reason, v1)
 
     def is_safe(self, trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour]) -> bool:
         """Whether the rest of an accepted plan still keeps the collision rule (see
@@ -295,7 +302,7 @@ class ArrowClusterPlanner:
         at += t
         return self._mot.max(axis=1), self._mot.min(axis=1)  # (4, N, M)
 
-    def _traffic(self, start: VehicleState, y_target_m: float,
+    def _traffic(self, start: VehicleState,
                  obstacles: Sequence[Neighbour]) -> tuple[NDArray[np.bool_] | None, NDArray | None]:
         """Collision flags (N, M) and risk distances d_i (O, N, M) against the predicted obstacles."""
         O = len(obstacles)
@@ -362,7 +369,8 @@ class ArrowClusterPlanner:
             return hit, dyk.min(axis=1)
         return hit, np.zeros((O, N, M), dtype=dt)  # p1 = p2 = 0: no distance information, d = 0
 
-    def _result(self, start: VehicleState, t_now_s: float, c_y, c_x, u_yx, u_xt, u_risk, reason) -> Plan:
+    def _result(self, start: VehicleState, t_now_s: float, c_y, c_x, u_yx, u_xt, u_risk, reason,
+                v_end_mps: float) -> Plan:
         cfg = self.cfg
         M, N = self._shape
         u_total = (cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
@@ -380,6 +388,6 @@ class ArrowClusterPlanner:
         chosen = int(np.argmin(np.where(feasible, u_total, np.inf)))
         m, n = divmod(chosen, N)
         traj = QuinticTrajectory(x0_m=start.x_m, t0_s=t_now_s, a=a[m], b=b[chosen], x_end_m=float(self._xe_col[chosen]),
-                                 t_end_s=float(self._t_col[chosen]), v_end_mps=cfg.v_comfort_mps,
+                                 t_end_s=float(self._t_col[chosen]), v_end_mps=v_end_mps,
                                  wheelbase_m=self.vehicle.wheelbase_m)
         return Plan(ok=True, chosen=chosen, trajectory=traj, candidates=table, reasons=reasons)

@@ -26,11 +26,12 @@ from .vehicle import Limits, motion_along_path, xt_start, yx_start
 
 def plan_reference(planner: PlannerConfig, vehicle: VehicleConfig, start: VehicleState, *, y_target_m: float,
                    x_limit_m: float, obstacles: Sequence[Neighbour], desired_speed_mps: float,
-                   t_now_s: float = 0.0) -> Plan:
+                   t_now_s: float = 0.0, v_end_mps: float | None = None, clear_y_m: float | None = None) -> Plan:
     """Same contract as :meth:`controller.planner.ArrowClusterPlanner.plan`."""
     grid = ClusterGrid.from_config(planner)
     limits = Limits.from_config(vehicle)
-    L, vc, vd = vehicle.wheelbase_m, planner.v_comfort_mps, desired_speed_mps
+    L, vd = vehicle.wheelbase_m, desired_speed_mps
+    vc = planner.v_comfort_mps if v_end_mps is None else v_end_mps
     y_s, yp_s, ypp_s = yx_start(start, wheelbase_m=L)
     _, v0, a0 = xt_start(start, wheelbase_m=L)
     M, N = grid.x_end_m.size, grid.t_end_s.size
@@ -51,9 +52,9 @@ def plan_reference(planner: PlannerConfig, vehicle: VehicleConfig, start: Vehicl
             t = T * grid.s
             xr = quintic.evaluate(b, t)
             y = quintic.evaluate(a, xr)
-            v, acc, kappa = motion_along_path(x_dot_mps=quintic.evaluate(b, t, 1),
-                                              x_ddot_mps2=quintic.evaluate(b, t, 2),
-                                              slope=quintic.evaluate(a, xr, 1), slope_dx_per_m=quintic.evaluate(a, xr, 2))
+            v, acc, kappa = motion_along_path(
+                x_dot_mps=quintic.evaluate(b, t, 1), x_ddot_mps2=quintic.evaluate(b, t, 2),
+                slope=quintic.evaluate(a, xr, 1), slope_dx_per_m=quintic.evaluate(a, xr, 2))
             u_risk, hit = 0.0, False
             if obstacles:
                 pred = predict(obstacles, t, model=planner.prediction)
@@ -70,7 +71,12 @@ def plan_reference(planner: PlannerConfig, vehicle: VehicleConfig, start: Vehicl
                                                    **common).any())
                     hit = hit or bool(gap_conflict(dx_m=x_post - post.x_m[i], dy_m=y_target_m - post.y_m[i],
                                                    v_av_mps=vc, v_obs_mps=post.speed_mps[i], **common).any())
-            if start.x_m + x_e > x_limit_m:
+            room = x_limit_m - start.x_m
+            late = x_e > room
+            if late and clear_y_m is not None:  # only the crossing of clear_y_m must happen by x_limit
+                crossed = float(quintic.evaluate(a, max(room, 0.0))) - clear_y_m
+                late = crossed * (1.0 if y_target_m >= y_s else -1.0) < 0.0
+            if late:
                 reason = "x_limit"
             else:
                 reason = limits.violation(speed_mps=v, accel_mps2=acc, curvature_per_m=kappa) or (

@@ -8,18 +8,10 @@ these. Positions are front bumpers; bodies are rectangles behind them.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import quintic
-from .config import PlannerConfig, VehicleConfig
-from .prediction import predict
 from .state import Neighbour, VehicleState
-
-if TYPE_CHECKING:
-    from .plan import QuinticTrajectory
 
 
 def body_corners(state: VehicleState, *, length_m: float, width_m: float) -> np.ndarray:
@@ -83,29 +75,3 @@ def _centre(state: VehicleState, length_m: float) -> tuple[float, float]:
     return (state.x_m - 0.5 * length_m * math.cos(state.heading_rad),
             state.y_m - 0.5 * length_m * math.sin(state.heading_rad))
 
-
-def remaining_conflict(traj: "QuinticTrajectory", *, t_from_s: float, obstacles: Sequence[Neighbour],
-                       planner: PlannerConfig, vehicle: VehicleConfig) -> bool:
-    """True when the rest of ``traj`` (from ``t_from_s`` after its start, through the
-    post-horizon) breaks the planner's gap rule against fresh predictions.
-
-    The same rule and prediction as the planner's candidate check
-    (:func:`controller.plan.gap_conflict`), applied to one trajectory, so a plan that
-    was safe when chosen stays chosen until traffic makes it unsafe.
-    """
-    from .plan import gap_conflict  # the planner's rule; imported here to keep safety light
-
-    if not obstacles:
-        return False
-    horizon = traj.t_end_s + planner.post_horizon_s
-    t = np.linspace(t_from_s, max(horizon, t_from_s), planner.risk_samples + planner.post_samples)
-    during = np.minimum(t, traj.t_end_s)
-    xr = quintic.evaluate(traj.b, during)
-    y = np.where(t < traj.t_end_s, quintic.evaluate(traj.a, xr), float(quintic.evaluate(traj.a, traj.x_end_m)))
-    x = traj.x0_m + xr + traj.v_end_mps * (t - during)
-    v = np.where(t < traj.t_end_s, quintic.evaluate(traj.b, during, order=1), traj.v_end_mps)
-    pred = predict(obstacles, t - t_from_s, model=planner.prediction)
-    hit = gap_conflict(dx_m=x - pred.x_m, dy_m=y - pred.y_m, v_av_mps=v, v_obs_mps=pred.speed_mps,
-                       length_obs_m=pred.length_m[:, None], width_obs_m=pred.width_m[:, None],
-                       vehicle=vehicle, cfg=planner)
-    return bool(hit.any())

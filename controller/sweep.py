@@ -6,6 +6,7 @@ Layout of ``DIR`` (see sweep_store / sweep_worker for the guarantees):
   (ok, or failed with the error); it appears under its final name only when complete.
 - ``runs.parquet``: one row per grid point that has a run directory, rebuilt from them.
 - ``manifest.json``: scenario and its sha256, grid, versions, times, workers, scheduler.
+- ``workers.log``: what local workers printed (SUMO warnings, crash reports), appended.
 
 Results do not depend on the number of workers or on the scheduler: every run is seeded
 by its grid point, and only the ``timing_*`` columns of ``runs.parquet`` hold wall times.
@@ -82,10 +83,10 @@ def _manifest(sc: Scenario, grid: Grid, opts: SweepOptions, previous: dict[str, 
             "workers": None, "scheduler": opts.scheduler}
 
 
-def _make_pool(opts: SweepOptions, n_todo: int, run_fn: RunFn) -> Pool:
+def _make_pool(opts: SweepOptions, n_todo: int, run_fn: RunFn, store: SweepDir) -> Pool:
     if opts.scheduler:
-        return DaskPool(opts.scheduler, run_fn)
-    return LocalPool(max(1, min(opts.workers or os.cpu_count() or 1, n_todo)), run_fn)
+        return DaskPool(opts.scheduler, run_fn)  # its workers' output goes to the Dask worker logs
+    return LocalPool(max(1, min(opts.workers or os.cpu_count() or 1, n_todo)), run_fn, log_path=store.workers_log)
 
 
 _SHOWN_FAILURES = 10  # a sweep where every run fails should not bury the progress bar
@@ -159,7 +160,7 @@ def run_sweep(sc: Scenario, opts: SweepOptions, *, source: dict[str, Any] | None
 def _execute(grid: Grid, todo: list[GridPoint], opts: SweepOptions, store: SweepDir, manifest: dict[str, Any],
              run_fn: RunFn, *, skipped: int) -> bool:
     """Run ``todo``; True when interrupted by Ctrl-C."""
-    pool = _make_pool(opts, len(todo), run_fn)
+    pool = _make_pool(opts, len(todo), run_fn, store)
     manifest.update(pool.describe())
     store.write_manifest(manifest)
     tasks = _tasks(grid, todo, store.runs)

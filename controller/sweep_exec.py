@@ -61,9 +61,15 @@ def _exit_when_gone(pid: int) -> None:
     os._exit(1)  # a run in progress leaves a partial directory, which --resume redoes
 
 
-def _init_worker(sweep_pid: int) -> None:
+def _init_worker(sweep_pid: int, log_path: str) -> None:
     # Ctrl-C reaches the whole process group; the parent decides what happens to running runs
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # SUMO writes its warnings to the console as well as to each run's sumo.log: keep them (and
+    # any crash report) out of the progress bar, in one file per sweep
+    log_fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    os.dup2(log_fd, 1)
+    os.dup2(log_fd, 2)
+    os.close(log_fd)
     # a worker outlives a killed sweep (kill -9) otherwise, blocked on the task queue for ever
     threading.Thread(target=_exit_when_gone, args=(sweep_pid,), daemon=True, name="sweep-watchdog").start()
 
@@ -76,15 +82,16 @@ def _context() -> multiprocessing.context.BaseContext:
 
 
 class LocalPool:
-    def __init__(self, workers: int, run_fn: RunFn) -> None:
+    def __init__(self, workers: int, run_fn: RunFn, *, log_path: Path) -> None:
         self.workers = workers
         self.run_fn = run_fn
+        self.log_path = log_path
         self._ctx = _context()
         self._executor = self._new_executor()
 
     def _new_executor(self) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_init_worker,
-                                   initargs=(os.getpid(),))
+                                   initargs=(os.getpid(), str(self.log_path)))
 
     def capacity(self) -> int:
         return self.workers

@@ -67,6 +67,7 @@ class SweepDir:
         self.runs = self.root / "runs"
         self.manifest_path = self.root / "manifest.json"
         self.table_path = self.root / "runs.parquet"
+        self.workers_log = self.root / "workers.log"
 
     # -- safety --------------------------------------------------------------------
     @contextlib.contextmanager

@@ -82,8 +82,11 @@ def xt_start(state: VehicleState, *, wheelbase_m: float) -> tuple[float, float, 
     return 0.0, v * math.cos(phi), state.accel_mps2 * math.cos(phi) - v * v * kappa * math.sin(phi)
 
 
+_Arrays3 = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
+
 def motion_along_path(*, x_dot_mps: ArrayLike, x_ddot_mps2: ArrayLike, slope: ArrayLike,
-                      slope_dx_per_m: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+                      slope_dx_per_m: ArrayLike) -> _Arrays3:
     """(speed, tangential accel, curvature) of a motion given as y(x) and x(t).
 
     With x' = dx/dt, y' = dy/dx and q = 1 + y'^2: speed ``v = x' sqrt(q)`` (signed

@@ -48,7 +48,8 @@ def test_default_threshold_at_the_papers_speeds():
     t = decision_time_s(threshold_s=cfg.threshold_s, gain_threshold_s=cfg.gain_threshold_s,
                         desired_speed_mps=V_DES, speed_mps=22.0, step_s=DT)
     assert t == pytest.approx(1.1)
-    assert _run_until_trigger(Unsatisfaction(cfg, desired_speed_mps=V_DES, step_s=DT), 22.0, V_DES) == pytest.approx(1.1)
+    u = Unsatisfaction(cfg, desired_speed_mps=V_DES, step_s=DT)
+    assert _run_until_trigger(u, 22.0, V_DES) == pytest.approx(1.1)
 
 
 def test_gain_condition_uses_c_vir():

@@ -99,7 +99,7 @@ SCENES = {
 @pytest.mark.parametrize("scene", SCENES)
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 @pytest.mark.parametrize("variant", ["default", "const_accel", "no_lateral_weight", "no_longitudinal_weight",
-                                     "one_candidate", "no_post_horizon"])
+                                     "one_candidate", "no_post_horizon", "ramp_end_crossing"])
 def test_vectorised_matches_reference_loop(scene, dtype, variant):
     cfg = {
         "default": SMALL,
@@ -108,12 +108,15 @@ def test_vectorised_matches_reference_loop(scene, dtype, variant):
         "no_longitudinal_weight": dataclasses.replace(SMALL, p2=0.0),
         "one_candidate": dataclasses.replace(SMALL, num_d=1, num_t=1, risk_samples=2),
         "no_post_horizon": dataclasses.replace(SMALL, post_horizon_s=0.0),
+        "ramp_end_crossing": SMALL,
     }[variant]
     start, obstacles = SCENES[scene]
     if variant == "const_accel":
         obstacles = tuple(dataclasses.replace(o, state=dataclasses.replace(o.state, accel_mps2=-2.5))
                           for o in obstacles)
     kw = _kwargs(obstacles)
+    if variant == "ramp_end_crossing":  # a lane end 50 m ahead, crossing only, another end speed
+        kw.update(x_limit_m=start.x_m + 50.0, clear_y_m=-0.75, v_end_mps=start.speed_mps)
     vec = ArrowClusterPlanner(cfg, VEH, sample_dtype=dtype).plan(start, **kw)
     ref = plan_reference(cfg, VEH, start, **kw)
     np.testing.assert_array_equal(vec.candidates.reason, ref.candidates.reason)
@@ -164,6 +167,28 @@ def test_end_beyond_x_limit_is_infeasible():
     none = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 10.0))
     assert not none.ok and none.trajectory is None and none.chosen is None
     assert none.reasons["x_limit"] == c.m.size
+
+
+def test_ramp_end_needs_only_the_crossing_of_the_lane_line():
+    planner = ArrowClusterPlanner(SMALL, VEH)
+    limit = RAMP_START.x_m + 50.0
+    strict = planner.plan(RAMP_START, **_kwargs(x_limit_m=limit))
+    crossing = planner.plan(RAMP_START, **_kwargs(x_limit_m=limit, clear_y_m=-0.75))
+    c = crossing.candidates
+    late = RAMP_START.x_m + c.x_end_m > limit
+    assert crossing.reasons["x_limit"] < strict.reasons["x_limit"]
+    # every admitted late candidate is above the line at the lane end; every rejected one below
+    for idx in np.flatnonzero(late):
+        y_at = float(np.polynomial.polynomial.polyval(limit - RAMP_START.x_m, c.yx_coeffs[c.m[idx]]))
+        assert (c.reason[idx] == REASONS.index("x_limit")) == (y_at < -0.75)
+
+
+def test_end_speed_override_sets_the_x_t_end_condition():
+    plan = ArrowClusterPlanner(SMALL, VEH).plan(RAMP_START, **_kwargs(v_end_mps=19.0))
+    assert plan.ok and plan.trajectory.v_end_mps == 19.0
+    b = plan.trajectory.b
+    assert np.polynomial.polynomial.polyval(plan.trajectory.t_end_s, np.polynomial.polynomial.polyder(b)) \
+        == pytest.approx(19.0, abs=1e-9)
 
 
 def test_stopped_vehicle_in_the_target_lane_blocks_every_candidate():

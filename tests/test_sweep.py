@@ -251,6 +251,7 @@ def test_failing_runs_are_recorded_and_resume_redoes_them(paper_toml: Path, tmp_
 def crash_worker_on_seed_1_at_0m(task: RunTask) -> RunOutcome:
     """A run function whose worker process dies on one grid point (module level: it must pickle)."""
     if task.seed == 1 and task.distance_m == 0.0:
+        print(f"killing the worker of {task.run_id}", file=sys.stderr, flush=True)
         os._exit(3)
     return run_point(task)
 
@@ -264,6 +265,7 @@ def test_a_run_that_kills_its_worker_is_isolated_and_recorded(paper_toml: Path, 
     df = table(tmp_path / "crash").set_index("run_id")
     assert df.loc["sumo_d+00.0_s1", "status"] == "failed"
     assert df.loc["sumo_d+00.0_s1", "error"] == WORKER_DIED
+    assert "killing the worker of sumo_d+00.0_s1" in (tmp_path / "crash" / "workers.log").read_text()
 
 
 def crash_every_worker(task: RunTask) -> RunOutcome:

@@ -24,7 +24,6 @@ from ..config import Scenario
 from ..decision import Unsatisfaction
 from ..plan import Plan
 from ..planner import ArrowClusterPlanner
-from ..safety import remaining_conflict
 from ..state import Command, Neighbour, Snapshot, VehicleState
 from .base import Method
 
@@ -107,10 +106,20 @@ class ProposedMethod(Method):
 
         return min((n for n in snap.neighbours if blocks(n)), key=lambda n: n.state.x_m, default=None)
 
+    def _plan(self, snap: Snapshot, y_target_m: float, x_limit_m: float) -> Plan:
+        p, road = self.sc.planner, self.sc.road
+        v = self.state.speed_mps
+        v_end = min(max(p.v_comfort_mps, v - p.v_end_band_mps), v + p.v_end_band_mps)
+        # the ramp lane ends at x_limit: by then the body must have left it (right edge on the line)
+        line = 0.5 * (road.main_lane_y_m + road.ramp_lane_y_m)
+        side = 1.0 if y_target_m >= self.state.y_m else -1.0
+        clear = line + side * 0.5 * self.sc.vehicle.width_m
+        return self.planner.plan(self.state, y_target_m=y_target_m, x_limit_m=x_limit_m, obstacles=snap.neighbours,
+                                 desired_speed_mps=self.sc.av.desired_speed_mps, t_now_s=snap.t_rel_s,
+                                 v_end_mps=v_end, clear_y_m=clear if side > 0 else None)
+
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
-        plan = self.planner.plan(self.state, y_target_m=y_target_m, x_limit_m=self.sc.road.ramp_length_m,
-                                 obstacles=snap.neighbours, desired_speed_mps=self.sc.av.desired_speed_mps,
-                                 t_now_s=snap.t_rel_s)
+        plan = self._plan(snap, y_target_m, self.sc.road.ramp_length_m)
         if not plan.ok:
             return False
         self.plan, self.plan_t0_s = plan, snap.t_rel_s
@@ -123,8 +132,7 @@ class ProposedMethod(Method):
         """Keep the plan while its remainder is safe; otherwise replan or abort."""
         assert self.plan is not None
         elapsed = snap.t_rel_s - self.plan_t0_s
-        if not remaining_conflict(self.plan.trajectory, t_from_s=elapsed, obstacles=snap.neighbours,
-                                  planner=self.sc.planner, vehicle=self.sc.vehicle):
+        if self.planner.is_safe(self.plan.trajectory, t_from_s=elapsed, obstacles=snap.neighbours):
             return
         t = snap.t_rel_s
         if self._try_plan(snap, self.sc.road.main_lane_y_m):
@@ -133,9 +141,7 @@ class ProposedMethod(Method):
             return
         self.n_aborts += 1
         self.phase = "abort"
-        back = self.planner.plan(self.state, y_target_m=self.sc.road.ramp_lane_y_m, x_limit_m=self.sc.road.main_length_m,
-                                 obstacles=snap.neighbours, desired_speed_mps=self.sc.av.desired_speed_mps,
-                                 t_now_s=t)
+        back = self._plan(snap, self.sc.road.ramp_lane_y_m, self.sc.road.ramp_length_m)
         self.plan = back if back.ok else None
         self.plan_t0_s = t
         self.log(t, "abort", "back to the ramp lane" if back.ok else "no safe way back: lane keeping")
