@@ -32,6 +32,7 @@ class RunConfig:
     seed: int = _f(0, 0, 2**31 - 1)
     sensing_range_m: float = _f(100.0, 5.0, 1000.0)
     clear_zone_m: float = _f(8.0, 0.0, 100.0)  # background vehicles this close to a placed vehicle are removed
+    clear_headway_s: float = _f(1.5, 0.0, 10.0)  # ... and behind it within this time gap at its speed
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,7 @@ class IDMConfig:
     time_headway_s: float = _f(1.2, 0.1, 5.0)
     min_gap_m: float = _f(2.0, 0.0, 20.0)
     delta: float = _f(4.0, 1.0, 10.0)
+    ramp_end_stop_margin_m: float = _f(15.0, 0.5, 100.0)  # where the AV stops short of the ramp end: room to merge from a stop
     ramp_end_decel_mps2: float = _f(4.0, 0.1, 15.0)  # the AV keeps the ability to stop before the ramp end at this
 
 
@@ -95,7 +97,7 @@ class IDMConfig:
 class DecisionConfig:
     """Eqs 2-4 and the trigger rule (see docs/paper-mapping.md)."""
 
-    threshold_s: float = _f(0.18, 0.0, 100.0)  # C_AV threshold; calibrated to a ~1.24 s decision at 22 m/s
+    threshold_s: float = _f(0.19, 0.0, 100.0)  # C_AV threshold: a 1.2 s decision from 22 m/s (paper: mean 1.24 s)
     gain_threshold_s: float = _f(0.0, -100.0, 100.0)  # require C_AV - C_vir >= this
     mandatory_distance_m: float = _f(40.0, 0.0, 1000.0)  # trigger regardless this close to the ramp end
     vir_lookahead_m: float = _f(60.0, 0.0, 1000.0)  # main-lane window that defines V_vir
@@ -113,6 +115,11 @@ class PlannerConfig:
     num_t: int = _f(20, 1, 400)  # N
     v_comfort_mps: float = _f(24.0, 0.0, 100.0)
     v_end_band_mps: float = _f(3.0, 0.0, 100.0)  # x-t end speed = v_comfort clamped to start speed +- this
+    slow_speed_mps: float = _f(12.0, 0.0, 100.0)  # below this (or near the ramp end) the short cluster is tried too
+    slow_d_min_m: float = _f(5.0, 1.0, 1000.0)  # the short cluster's end distances ...
+    slow_d_max_m: float = _f(45.0, 1.0, 1000.0)
+    slow_t_max_s: float = _f(6.0, 0.1, 60.0)  # ... and longest duration (same T_min, M, N)
+    slow_v_end_band_mps: float = _f(5.0, 0.0, 100.0)  # a stopped AV may plan to reach 5 m/s
     risk_samples: int = _f(50, 2, 1000)
     replan_period_s: float = _f(0.1, 0.0, 100.0)
     w_yx: float = _f(1.0, 0.0, 1e9)
@@ -150,6 +157,31 @@ class APFConfig:
 
 
 @dataclass(frozen=True)
+class HostileConfig:
+    """Hostile FV/RV behaviour for the stress scenarios (scenarios/stress/, docs/safety.md); off by default.
+
+    "Lane change starts" is the first step the AV is more than ``planner.lateral_done_m``
+    off the ramp-lane centre (the run's ``lane_change_start_s``), so it is the same
+    moment for every method and what a human driver beside the AV can see.
+    """
+
+    fv_brake_at_lane_change: bool = _f(False)  # the FV brakes hard when the AV's lane change starts
+    fv_brake_decel_mps2: float = _f(6.0, 0.1, 15.0)  # its deceleration (SUMO's emergency limit is raised to it if lower)
+    fv_brake_to_speed_mps: float = _f(5.0, 0.0, 100.0)  # down to this speed; then SUMO's car following drives it again
+    rv_close_gap: bool = _f(False)  # the RV accelerates toward the AV to close the gap it would merge back into
+    rv_trigger: str = _f("lane_change", choices=("start", "lane_change"))  # from the AV's start or its lane change
+    rv_accel_mps2: float = _f(3.0, 0.1, 15.0)  # the RV's acceleration while closing
+    rv_target_speed_mps: float = _f(30.0, 0.0, 100.0)  # it speeds up to this (above the limit); SUMO still keeps its safe gap in its own lane
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """How the project attributes a collision (controller/safety.py, docs/safety.md)."""
+
+    cut_in_window_s: float = _f(1.0, 0.0, 10.0)  # a follower hitting the AV within this of the AV moving into its path: the AV cut in (its fault)
+
+
+@dataclass(frozen=True)
 class SweepConfig:
     distances_m: tuple[float, ...] = field(default=tuple(float(d) for d in range(-15, 16)))
     trials: int = _f(10, 1, 100000)
@@ -171,6 +203,8 @@ class Scenario:
     decision: DecisionConfig = field(default_factory=DecisionConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     apf: APFConfig = field(default_factory=APFConfig)
+    hostile: HostileConfig = field(default_factory=HostileConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     base_dir: str = "."  # directory of the scenario file; relative paths resolve against it
 
@@ -222,7 +256,10 @@ def _set_dotted(raw: dict[str, Any], key: str, value: Any) -> None:
 
 def _coerce(key: str, tp: Any, value: Any, meta: dict[str, Any]) -> Any:
     origin = get_origin(tp)
-    if tp is float:
+    if tp is bool:  # before the numbers: bool is an int in Python
+        if not isinstance(value, bool):
+            raise InputError(f"{key}: expected true or false, got {value!r}")
+    elif tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError(f"{key}: expected a number, got {value!r}")
         value = float(value)

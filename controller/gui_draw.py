@@ -12,10 +12,12 @@ its recording.
 Timing (measured on sumo-gui 1.28): a ``gui.screenshot`` asked for after step k
 is drawn at the end of step k+1, so it shows the vehicles of t_(k+1) and the
 shapes and label set at t_k. A shot "at t" is therefore asked for one step early.
-A shot of a size other than the canvas's is drawn at the old size into a corner of
-the file, and sumo-gui's window layout may shrink the canvas back at any later
-step; so one step before the shot a throwaway shot of the same size resizes it
-(20 of 20 pictures right, against 7 of 10 with the throwaway at the start).
+A shot of a size other than the canvas's resizes the canvas but is drawn at the old
+size into a corner of the file, and the resize takes effect only once sumo-gui has
+handled its window events, after a varying number of steps. So during the
+``SIZING_STEPS`` steps before the shot a throwaway shot of the same size is taken
+every step (under Xvfb 70 of 70 pictures right, both backends and --fcd; with one
+throwaway at the start 7 of 10, with one a step before 29 of 30).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ CHOSEN_ID = "rampctl.chosen"
 CANDIDATE_PREFIX = "rampctl.candidate."
 SHAPE_LAYER = 5  # above the road, below the vehicles
 RGBA = tuple[int, int, int, int]
+SIZING_STEPS = 10  # throwaway shots before a screenshot (module docstring)
 
 
 @dataclass(frozen=True)
@@ -194,16 +197,9 @@ class GuiOverlay:
         shot = self.shot
         if shot is None or self.shot_requested or t_rel_s is None:
             return
-        # asked after step k, drawn at the end of step k+1; the canvas sized one step before
+        # asked after step k, drawn at the end of step k+1; the canvas sized in the steps before
         ahead = round(shot.t_rel_s / self.step_s) - round(t_rel_s / self.step_s)
-        import os
-        strat = os.environ.get("H4_STRAT", "S1")
-        if strat == "S2" and ahead >= 2 or strat == "S3" and (ahead == 2 or not getattr(self, "_x", False)):
-            self._x = True
-            k.gui.screenshot(VIEW, str(self.sizing_file), shot.width_px, shot.height_px)
-        elif strat in ("S2", "S3") and ahead > 1:
-            pass
-        elif ahead == 2:
+        if 2 <= ahead <= SIZING_STEPS + 1:
             k.gui.screenshot(VIEW, str(self.sizing_file), shot.width_px, shot.height_px)
         elif ahead <= 1:
             k.gui.screenshot(VIEW, str(shot.path), shot.width_px, shot.height_px)

@@ -127,9 +127,11 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
              gui_settings=gui_settings if gui and gui_settings.is_file() else None, delay_ms=delay_ms) as sim:
         sim.run_until(sc.run.warmup_s)
         x_av = sc.av.start_x_m
-        placements = ((MAIN_LANE, x_av + spec.distance_m), (RAMP_LANE, x_av - sc.av.rv_gap_m), (RAMP_LANE, x_av))
-        for lane, x in placements:
-            sim.clear_zone(lane=lane, x_m=x, half_width_m=sc.run.clear_zone_m)
+        placements = ((MAIN_LANE, x_av + spec.distance_m, sc.av.fv_speed_mps),
+                      (RAMP_LANE, x_av - sc.av.rv_gap_m, sc.av.rv_speed_mps), (RAMP_LANE, x_av, sc.av.start_speed_mps))
+        for lane, x, speed in placements:
+            sim.clear_zone(lane=lane, x_m=x, ahead_m=sc.run.clear_zone_m,
+                           behind_m=sc.run.clear_zone_m + speed * sc.run.clear_headway_s)
         sim.add_vehicle(FV_ID, lane=MAIN_LANE, x_m=x_av + spec.distance_m, speed_mps=sc.av.fv_speed_mps, color=FV_COLOR)
         sim.add_vehicle(RV_ID, lane=RAMP_LANE, x_m=x_av - sc.av.rv_gap_m, speed_mps=sc.av.rv_speed_mps, color=RV_COLOR)
         # The paper's RV follows the AV in the ramp lane; LC2013 would move it to the main

@@ -8,6 +8,8 @@ these. Positions are front bumpers; bodies are rectangles behind them.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,21 +54,31 @@ def _interval(d0: float, rate: float, half: float) -> tuple[float, float]:
     return (min(a, b), max(a, b))
 
 
-def ttc_2d(av: VehicleState, other: Neighbour, *, av_length_m: float, av_width_m: float) -> float:
-    """Time to collision (s) in the plane, at constant velocity vectors.
+def footprint(state: VehicleState, *, length_m: float, width_m: float) -> tuple[float, float, float, float]:
+    """(centre x, centre y, half extent in x, half extent in y) of the body's road-aligned
+    bounding box: the rotated rectangle behind the front bumper fits inside it."""
+    c, s = abs(math.cos(state.heading_rad)), abs(math.sin(state.heading_rad))
+    cx, cy = _centre(state, length_m)
+    return cx, cy, 0.5 * (length_m * c + width_m * s), 0.5 * (length_m * s + width_m * c)
 
-    The first tau >= 0 at which the two bodies' footprints overlap in both x and y
-    (rectangles aligned with the road: headings stay below ~10 degrees here, which
-    changes a footprint's extent by under 2 %). 0 when they already overlap, ``inf``
-    when their courses never meet. Unlike a lane-based TTC (SUMO's SSM device) it is
+
+def ttc_2d(av: VehicleState, other: Neighbour, *, av_length_m: float, av_width_m: float) -> float:
+    """Time to collision (s) in the plane, at constant velocity vectors (docs/safety.md).
+
+    The first tau >= 0 at which the two bodies' road-aligned bounding boxes
+    (:func:`footprint`) overlap in both x and y when each keeps its velocity vector
+    (speed along its heading). 0 when they already overlap (so whenever
+    :func:`overlaps` holds), ``inf`` when their courses never meet. On one lane with
+    both headings 0 it is SUMO's SSM TTC, gap / closing speed; unlike that, it is also
     defined while the AV is between lanes, which is when a merge is dangerous.
     """
-    (ax, ay), (bx, by) = _centre(av, av_length_m), other.centre_xy()
-    avx, avy = av.speed_mps * math.cos(av.heading_rad), av.speed_mps * math.sin(av.heading_rad)
+    ax, ay, ahx, ahy = footprint(av, length_m=av_length_m, width_m=av_width_m)
     o = other.state
+    bx, by, bhx, bhy = footprint(o, length_m=other.length_m, width_m=other.width_m)
+    avx, avy = av.speed_mps * math.cos(av.heading_rad), av.speed_mps * math.sin(av.heading_rad)
     bvx, bvy = o.speed_mps * math.cos(o.heading_rad), o.speed_mps * math.sin(o.heading_rad)
-    x0, x1 = _interval(bx - ax, bvx - avx, 0.5 * (av_length_m + other.length_m))
-    y0, y1 = _interval(by - ay, bvy - avy, 0.5 * (av_width_m + other.width_m))
+    x0, x1 = _interval(bx - ax, bvx - avx, ahx + bhx)
+    y0, y1 = _interval(by - ay, bvy - avy, ahy + bhy)
     lo, hi = max(x0, y0, 0.0), min(x1, y1)
     return lo if lo < hi else math.inf
 
@@ -75,3 +87,81 @@ def _centre(state: VehicleState, length_m: float) -> tuple[float, float]:
     return (state.x_m - 0.5 * length_m * math.cos(state.heading_rad),
             state.y_m - 0.5 * length_m * math.sin(state.heading_rad))
 
+
+# -- who caused a contact ----------------------------------------------------------------
+AV_FAULT_KINDS = ("av_rear_end", "av_cut_in", "av_sideswipe")
+OTHER_FAULT_KINDS = ("rear_ended_by_other", "sideswiped_by_other")
+_LATERAL_EPS_MPS = 0.05  # lateral speeds below this are lane keeping (heading noise)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The first step of a body overlap between the AV and ``other``, and who caused it.
+
+    ``kind`` (docs/safety.md): a sideswipe when the bodies' lateral extents began to
+    overlap at this step (the one moving sideways toward the other is at fault); else a
+    rear-end, the rear vehicle's fault, except that a follower hitting the AV within
+    ``cut_in_window_s`` of the AV moving sideways toward it is the AV's cut-in.
+    """
+
+    t_rel_s: float
+    other: str
+    kind: str  # one of AV_FAULT_KINDS + OTHER_FAULT_KINDS
+
+    @property
+    def av_at_fault(self) -> bool:
+        return self.kind in AV_FAULT_KINDS
+
+
+def _toward(state: VehicleState, other_y_m: float) -> float:
+    """Lateral speed of ``state`` toward ``other_y_m`` (m/s, negative: away)."""
+    side = 1.0 if other_y_m >= state.y_m else -1.0
+    return side * state.speed_mps * math.sin(state.heading_rad)
+
+
+@dataclass
+class _Pair:
+    lateral: bool = False  # lateral extents overlapped at the previous step
+    touching: bool = False  # bodies overlapped at the previous step
+    av_toward_s: float = -math.inf  # last time the AV moved sideways toward it
+
+
+class ContactJudge:
+    """Every step: which neighbours the AV's body overlaps (:func:`overlaps`), and, for each
+    overlap that begins, a :class:`Contact` saying who caused it. One per run."""
+
+    def __init__(self, *, length_m: float, width_m: float, cut_in_window_s: float) -> None:
+        self.length_m, self.width_m, self.window_s = length_m, width_m, cut_in_window_s
+        self._pairs: dict[str, _Pair] = {}
+
+    def update(self, t_rel_s: float, av: VehicleState,
+               neighbours: Sequence[Neighbour]) -> tuple[list[str], list[Contact]]:
+        """(ids overlapping now, contacts that began now)."""
+        _, ay, _, ahy = footprint(av, length_m=self.length_m, width_m=self.width_m)
+        hits, new = [], []
+        pairs = {}
+        for n in neighbours:
+            pair = self._pairs.get(n.vid) or _Pair()
+            pairs[n.vid] = pair
+            bx, by, _, bhy = footprint(n.state, length_m=n.length_m, width_m=n.width_m)
+            av_in = _toward(av, by)
+            if av_in > _LATERAL_EPS_MPS:
+                pair.av_toward_s = t_rel_s
+            lateral = abs(by - ay) < ahy + bhy
+            touching = overlaps(av, n, length_m=self.length_m, width_m=self.width_m)
+            if touching:
+                hits.append(n.vid)
+                if not pair.touching:
+                    new.append(Contact(t_rel_s, n.vid, self._kind(t_rel_s, av, n, bx, pair, av_in)))
+            pair.lateral, pair.touching = lateral, touching
+        self._pairs = pairs  # a vehicle out of range is forgotten
+        return hits, new
+
+    def _kind(self, t_rel_s: float, av: VehicleState, other: Neighbour, other_cx_m: float, pair: _Pair,
+              av_in_mps: float) -> str:
+        if not pair.lateral:  # the sides met this step: whoever moved sideways more
+            av_cy = _centre(av, self.length_m)[1]
+            return "av_sideswipe" if av_in_mps >= _toward(other.state, av_cy) else "sideswiped_by_other"
+        if other_cx_m > _centre(av, self.length_m)[0]:
+            return "av_rear_end"
+        return "av_cut_in" if t_rel_s - pair.av_toward_s <= self.window_s + 1e-9 else "rear_ended_by_other"

@@ -163,16 +163,18 @@ class Sim:
             self.step()
 
     # -- placing vehicles --------------------------------------------------------------
-    def clear_zone(self, *, lane: int, x_m: float, half_width_m: float) -> list[str]:
-        """Remove background vehicles whose bodies come within ``half_width_m`` of a front
-        bumper placed at ``x_m`` on ``lane``; returns their ids."""
+    def clear_zone(self, *, lane: int, x_m: float, ahead_m: float, behind_m: float) -> list[str]:
+        """Remove background vehicles on ``lane`` whose front bumpers lie within
+        [x_m - length - behind_m, x_m + length + ahead_m] of a front bumper to be placed at
+        ``x_m``; returns their ids. SUMO refuses an insertion that leaves a follower
+        less than its safe gap, hence the longer reach behind."""
         removed = []
         length = self.sc.vehicle.length_m
         for vid in self.k.vehicle.getIDList():
             if self._lane_of.get(self.k.vehicle.getLaneID(vid)) != lane:
                 continue
             x = self.k.vehicle.getPosition(vid)[0]
-            if x_m - length - half_width_m <= x <= x_m + length + half_width_m:
+            if x_m - length - behind_m <= x <= x_m + length + ahead_m:
                 self.k.vehicle.remove(vid)
                 removed.append(vid)
         return removed
@@ -203,6 +205,27 @@ class Sim:
         """Forbid (or restore) SUMO's lane changing for a background vehicle."""
         # 0: no lane changes at all; 1621: SUMO's default mode
         self.k.vehicle.setLaneChangeMode(vid, 0 if hold else 1621)
+
+    def brake(self, vid: str, *, decel_mps2: float, to_speed_mps: float) -> None:
+        """Brake a background vehicle at ``decel_mps2`` down to ``to_speed_mps`` (slowDown);
+        SUMO's car following drives it again afterwards. Its decel (and emergency decel,
+        if lower) is raised first: TraCI speed changes respect the vehicle's limits."""
+        k = self.k.vehicle
+        v = float(k.getSpeed(vid))
+        if v <= to_speed_mps:
+            return
+        k.setDecel(vid, max(decel_mps2, float(k.getDecel(vid))))
+        k.setEmergencyDecel(vid, max(decel_mps2, float(k.getEmergencyDecel(vid))))
+        k.slowDown(vid, to_speed_mps, (v - to_speed_mps) / decel_mps2)
+
+    def push(self, vid: str, *, accel_mps2: float, speed_mps: float) -> None:
+        """Make a background vehicle accelerate at ``accel_mps2`` toward ``speed_mps``, above
+        the speed limit if need be (its speed factor is raised); SUMO's safe speed still
+        keeps it from driving into a leader on its own lane."""
+        k = self.k.vehicle
+        k.setAccel(vid, accel_mps2)
+        k.setSpeedFactor(vid, max(float(k.getSpeedFactor(vid)), speed_mps / self.sc.road.speed_limit_mps))
+        k.setSpeed(vid, speed_mps)
 
     def subscribe(self, vids: list[str]) -> None:
         """Subscribe to the AV's surroundings and to the named vehicles (FV, RV)."""

@@ -84,13 +84,13 @@ class Method(ABC):
         return VehicleState(x_m=x, y_m=y_m, heading_rad=0.0, speed_mps=speed, accel_mps2=a_eff, steer_rad=0.0)
 
     def stop_cap_accel(self, state: VehicleState, *, stop_at_x_m: float) -> float:
-        """Largest acceleration that still lets the AV stop 1 m before ``stop_at_x_m`` at
-        ``idm.ramp_end_decel_mps2``.
+        """Largest acceleration that still lets the AV stop ``idm.ramp_end_stop_margin_m``
+        before ``stop_at_x_m`` at ``idm.ramp_end_decel_mps2``.
 
         Unlike a standing IDM leader (which brakes from 150 m away at 22 m/s), this
         leaves the speed alone until stopping becomes necessary.
         """
-        room = max(stop_at_x_m - 1.0 - state.x_m, 0.0)
+        room = max(stop_at_x_m - self.sc.idm.ramp_end_stop_margin_m - state.x_m, 0.0)
         v_cap = math.sqrt(2.0 * self.sc.idm.ramp_end_decel_mps2 * room)
         return (v_cap - state.speed_mps) / self.dt
 

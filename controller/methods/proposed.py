@@ -15,6 +15,7 @@ Phases:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -34,6 +35,12 @@ class ProposedMethod(Method):
     def __init__(self, sc: Scenario) -> None:
         super().__init__(sc)
         self.planner = ArrowClusterPlanner(sc.planner, sc.vehicle)
+        # A second, shorter cluster for merging slowly near the ramp end (or from a stop):
+        # the paper's d_min..d_max assumes ramp speeds, and a stopped AV cannot reach them.
+        p = sc.planner
+        slow = dataclasses.replace(p, d_min_m=p.slow_d_min_m, d_max_m=max(p.slow_d_max_m, p.slow_d_min_m),
+                                   t_max_s=max(p.slow_t_max_s, p.t_min_s), v_end_band_mps=p.slow_v_end_band_mps)
+        self.slow_planner = ArrowClusterPlanner(slow, sc.vehicle)
         self.unsat = Unsatisfaction(sc.decision, desired_speed_mps=sc.av.desired_speed_mps, step_s=self.dt)
         self.state: VehicleState | None = None
         self.plan: Plan | None = None
@@ -107,14 +114,23 @@ class ProposedMethod(Method):
         return min((n for n in snap.neighbours if blocks(n)), key=lambda n: n.state.x_m, default=None)
 
     def _plan(self, snap: Snapshot, y_target_m: float, x_limit_m: float) -> Plan:
-        p, road = self.sc.planner, self.sc.road
+        """The paper's cluster; near the ramp end or when slow, the short one if that fails."""
+        plan = self._plan_with(self.planner, snap, y_target_m, x_limit_m)
+        slow = (self.state.speed_mps < self.sc.planner.slow_speed_mps
+                or self.sc.road.ramp_length_m - self.state.x_m < self.sc.decision.mandatory_distance_m)
+        if plan.ok or not slow:
+            return plan
+        return self._plan_with(self.slow_planner, snap, y_target_m, x_limit_m)
+
+    def _plan_with(self, planner: ArrowClusterPlanner, snap: Snapshot, y_target_m: float, x_limit_m: float) -> Plan:
+        p, road = planner.cfg, self.sc.road
         v = self.state.speed_mps
         v_end = min(max(p.v_comfort_mps, v - p.v_end_band_mps), v + p.v_end_band_mps)
         # the ramp lane ends at x_limit: by then the body must have left it (right edge on the line)
         line = 0.5 * (road.main_lane_y_m + road.ramp_lane_y_m)
         side = 1.0 if y_target_m >= self.state.y_m else -1.0
         clear = line + side * 0.5 * self.sc.vehicle.width_m
-        return self.planner.plan(self.state, y_target_m=y_target_m, x_limit_m=x_limit_m, obstacles=snap.neighbours,
+        return planner.plan(self.state, y_target_m=y_target_m, x_limit_m=x_limit_m, obstacles=snap.neighbours,
                                  desired_speed_mps=self.sc.av.desired_speed_mps, t_now_s=snap.t_rel_s,
                                  v_end_mps=v_end, clear_y_m=clear if side > 0 else None)
 
@@ -141,7 +157,13 @@ class ProposedMethod(Method):
             return
         self.n_aborts += 1
         self.phase = "abort"
-        back = self._plan(snap, self.sc.road.ramp_lane_y_m, self.sc.road.ramp_length_m)
+        # back on the ramp lane the AV must still be able to stop before its end, so the
+        # way back has to end short of the stop point by the braking distance at its speed
+        idm = self.sc.idm
+        v = self.state.speed_mps
+        x_back = (self.sc.road.ramp_length_m - idm.ramp_end_stop_margin_m
+                  - v * v / (2.0 * idm.ramp_end_decel_mps2))
+        back = self._plan(snap, self.sc.road.ramp_lane_y_m, x_back)
         self.plan = back if back.ok else None
         self.plan_t0_s = t
         self.log(t, "abort", "back to the ramp lane" if back.ok else "no safe way back: lane keeping")
