@@ -75,10 +75,13 @@ def main() -> None:
     a = ap.parse_args()
 
     methods = [m.strip() for m in a.methods.split(",") if m.strip()]
+    # every scenario is loaded before the first measurement: the files may change while it runs
+    grids = {m: _grid(a.scenario, m, a.distances_step, a.trials) for m in methods}
+    paper = {m: _grid(a.scenario, m, 1.0, 10) for m in methods}
     report: dict[str, object] = {"cpus": os.cpu_count(), "load_avg_before": os.getloadavg()[0]}
     two: dict[str, Measurement] = {}
     for method in methods:
-        best = best_of(_grid(a.scenario, method, a.distances_step, a.trials), method, (1, 2), a.repeat)
+        best = best_of(grids[method], method, (1, 2), a.repeat)
         two[method] = best[2]
         entry: dict[str, object] = {
             "1_worker": _row(best[1]), "2_workers": _row(best[2]),
@@ -86,7 +89,8 @@ def main() -> None:
             "paper_sweep_2_workers_s_extrapolated": round(PAPER_RUNS_PER_METHOD / best[2].runs_per_s, 1),
         }
         if a.paper_full:
-            entry["paper_sweep_2_workers_s_measured"] = round(measure(_grid(a.scenario, method, 1.0, 10), method, 2).wall_s, 1)
+            full = measure(paper[method], method, 2)
+            entry["paper_sweep_2_workers"] = _row(full)
         report[method] = entry
     for method in methods[1:]:
         report[f"{method}_over_{methods[0]}_wall_2_workers"] = round(two[method].wall_s / two[methods[0]].wall_s, 2)

@@ -94,12 +94,17 @@ def _extensions() -> list[Callable[..., Any]]:
     return found
 
 
+def _one_line(text: str) -> str:
+    """Messages quote user input, which may hold newlines or other control characters."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)
     except InputError as exc:
-        print(f"rampctl: error: {exc}", file=sys.stderr)
+        print(f"rampctl: error: {_one_line(str(exc))}", file=sys.stderr)
         return 2
     except SimulationError as exc:
         print(f"rampctl: SUMO failed: {exc}", file=sys.stderr)

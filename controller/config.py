@@ -172,6 +172,11 @@ class HostileConfig:
     rv_trigger: str = _f("lane_change", choices=("start", "lane_change"))  # from the AV's start or its lane change
     rv_accel_mps2: float = _f(3.0, 0.1, 15.0)  # the RV's acceleration while closing
     rv_target_speed_mps: float = _f(30.0, 0.0, 100.0)  # it speeds up to this (above the limit); SUMO still keeps its safe gap in its own lane
+    rv_headway_s: float = _f(0.5, 0.1, 5.0)  # ... but that gap shrinks: it tailgates at this headway (SUMO's tau; humans 1 s)
+    main_platoon: bool = _f(False)  # the main lane becomes one platoon with no usable gap (the FV is in it); set demand.main_veh_per_h = 0
+    main_platoon_gap_m: float = _f(10.0, 0.5, 100.0)  # bumper to bumper: the AV's gap rule needs 2 m + 0.5 s x speed on each side
+    main_platoon_speed_mps: float = _f(22.0, 0.0, 100.0)  # every platoon vehicle (the FV too) holds this speed
+    main_platoon_feed_s: float = _f(12.0, 0.0, 3600.0)  # new platoon vehicles enter at the lane start until this long after the AV's start
 
 
 @dataclass(frozen=True)

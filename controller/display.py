@@ -57,17 +57,16 @@ def display_problem(env: Mapping[str, str] = os.environ) -> str | None:
     return f"no X server answers at DISPLAY={display}"
 
 
-def _this_command() -> str:
-    """The command line as typed, for the hint (``rampctl ...`` when run otherwise)."""
+def _this_command(fallback: str) -> str:
+    """The command line as typed when it was ``rampctl ...``, else ``fallback``."""
     if Path(sys.argv[0]).name == "rampctl":
         return shlex.join(["rampctl", *sys.argv[1:]])
-    return "rampctl ..."
+    return fallback
 
 
-def require_display(command: str | None = None) -> None:
+def require_display(fallback_command: str = "rampctl ...") -> None:
     """Raise an :class:`InputError` (one line, with the ``xvfb-run`` to use) without a display."""
     why = display_problem()
     if why is not None:
-        cmd = command or _this_command()
-        raise InputError(f"sumo-gui needs a display and {why}; "
-                         f"without a screen run it under a virtual one: xvfb-run -a {cmd}")
+        raise InputError(f"sumo-gui needs a display and {why}; without a screen run it under a "
+                         f"virtual one: xvfb-run -a {_this_command(fallback_command)}")

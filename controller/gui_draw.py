@@ -1,13 +1,13 @@
 """Drawing in sumo-gui while a run or an FCD playback steps.
 
-The camera follows the AV, a quarter of the view behind its centre so that the
-candidates ahead are in view (``gui.trackVehicle`` would centre the AV and hide
-most of them; the zoom stays the user's); every candidate path of the current plan is a thin
-polyline (green where some duration of it is feasible, grey where none is), the
-chosen trajectory a thick magenta one; a text label next to the AV shows the
-phase, C_AV/C_vir and the plan. Shapes and the view are invisible to the vehicles,
-so drawing does not change the simulation and a replay stays comparable with
-its recording.
+The camera follows the AV with its centre a quarter of the view's width ahead of
+the AV, so that the candidates ahead are in view (``gui.trackVehicle`` would
+centre the AV and hide most of them); the zoom stays the user's. Every candidate
+path of the current plan is a thin polyline (green where some duration of it is
+feasible, grey where none is), the chosen trajectory a thick magenta one; text
+above the road next to the AV shows the phase, C_AV/C_vir and the plan. Shapes
+and the view are invisible to the vehicles, so drawing does not change the
+simulation and a replay stays comparable with its recording.
 
 Timing (measured on sumo-gui 1.28): a ``gui.screenshot`` asked for after step k
 is drawn at the end of step k+1, so it shows the vehicles of t_(k+1) and the
@@ -53,7 +53,7 @@ class Style:
     chosen: RGBA = (220, 0, 200, 255)
     candidate_width_m: float = 0.12
     chosen_width_m: float = 0.35
-    label_offset_m: tuple[float, float] = (-4.0, 8.0)  # first line, from the AV's front bumper
+    label_offset_m: tuple[float, float] = (-4.0, 10.0)  # first line: x from the AV, y from the view centre
     label_line_m: float = 2.0  # one POI per line: sumo-gui sets multi-line text too tight
     path_points: int = 40
 
@@ -131,7 +131,7 @@ class GuiOverlay:
         """Update the view for ``frame`` through the backend module ``k`` (libsumo or traci)."""
         if frame.av_xy is None:
             return
-        x, y = frame.av_xy
+        x = frame.av_xy[0]
         st = self.style
         lead = st.lead_fraction * st.view_width_m
         if not self._following:
@@ -140,19 +140,21 @@ class GuiOverlay:
             k.gui.setBoundary(VIEW, x + lead - half, self.view_y_m - 10.0, x + lead + half, self.view_y_m + 10.0)
         else:
             k.gui.setOffset(VIEW, x + lead, self.view_y_m)
-        self._draw_label(k, x, y, frame.label)
+        self._draw_label(k, x, frame.label)
         self._draw_plan(k, frame)
         self._maybe_shoot(k, frame.t_rel_s)
 
-    def _draw_label(self, k: Any, x: float, y: float, text: str) -> None:
+    def _draw_label(self, k: Any, x: float, text: str) -> None:
+        """Above the road (not the AV, whose y changes), one POI per line."""
         lines = text.splitlines()
+        dx, dy = self.style.label_offset_m
+        x_m, y_m = x + dx, self.view_y_m + dy
         while len(self._labels) < len(lines):
             pid = f"{LABEL_PREFIX}{len(self._labels)}"
-            k.poi.add(pid, x, y, (0, 0, 0, 0), "", SHAPE_LAYER + 1)  # transparent: its text only
+            k.poi.add(pid, x_m, y_m, (0, 0, 0, 0), "", SHAPE_LAYER + 1)  # transparent: its text only
             self._labels.append(pid)
-        dx, dy = self.style.label_offset_m
         for i, pid in enumerate(self._labels):
-            k.poi.setPosition(pid, x + dx, y + dy - i * self.style.label_line_m)
+            k.poi.setPosition(pid, x_m, y_m - i * self.style.label_line_m)
             k.poi.setParameter(pid, "PARAM_TEXT", lines[i] if i < len(lines) else "")
 
     # -- plan shapes ------------------------------------------------------------------

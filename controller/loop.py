@@ -25,7 +25,9 @@ from .demand import write_routes
 from .errors import InputError, SimulationError
 from .methods.base import Method
 from .runlog import RunLog, write_json_atomic
-from .safety import overlaps, ttc_2d
+from .hostile import HostileTraffic
+from .run_safety import safety_summary
+from .safety import Contact, ContactJudge, ttc_2d
 from .sim import AV_ID, MAIN_LANE, RAMP_LANE, Sim, SimOutputs
 from .state import Command, Neighbour, Snapshot, VehicleState
 from .sumo_tools import sumo_version
@@ -80,12 +82,19 @@ def _row(snap: Snapshot, method: Method, cmd_speed: float, overlap_ids: list[str
         "cmd_speed_mps": cmd_speed, "c_av_s": math.nan, "c_vir_s": math.nan,
     }
     row.update(method.telemetry())
+    lanes = (method.sc.road.ramp_lane_y_m, method.sc.road.main_lane_y_m)
+
+    def ttc(nb: Neighbour) -> float:
+        return ttc_2d(av, nb, av_length_m=snap.av_length_m, av_width_m=snap.av_width_m, lane_centres_y_m=lanes)
+
     for tag, nb in (("fv", snap.fv), ("rv", snap.rv)):
         row[f"{tag}_x_m"] = nb.state.x_m if nb else math.nan
         row[f"{tag}_y_m"] = nb.state.y_m if nb else math.nan
         row[f"{tag}_speed_mps"] = nb.state.speed_mps if nb else math.nan
-        row[f"ttc_{tag}_s"] = (ttc_2d(av, nb, av_length_m=snap.av_length_m, av_width_m=snap.av_width_m)
-                               if nb else math.nan)
+        row[f"ttc_{tag}_s"] = ttc(nb) if nb else math.nan
+    ttcs = [(ttc(n), n.vid) for n in snap.neighbours]
+    ttc_min, ttc_id = min(ttcs, default=(math.inf, ""))
+    row["ttc_min_s"], row["ttc_min_id"] = ttc_min, ttc_id if math.isfinite(ttc_min) else ""  # any vehicle in range
     row["n_neighbours"] = len(snap.neighbours)
     row["overlap_ids"] = ",".join(overlap_ids)
     return row
@@ -117,7 +126,9 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
     veh = sc.vehicle
     log = RunLog()
     sumo_collisions: list[dict[str, Any]] = []
-    project_collisions: list[dict[str, Any]] = []
+    contacts: list[Contact] = []
+    judge = ContactJudge(length_m=veh.length_m, width_m=veh.width_m, cut_in_window_s=sc.safety.cut_in_window_s)
+    hostile = HostileTraffic(sc, fv_id=FV_ID, rv_id=RV_ID)
     controller_ns: list[int] = []
     sumo_ns = 0
     wall0 = time.perf_counter()
@@ -132,7 +143,12 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
         for lane, x, speed in placements:
             sim.clear_zone(lane=lane, x_m=x, ahead_m=sc.run.clear_zone_m,
                            behind_m=sc.run.clear_zone_m + speed * sc.run.clear_headway_s)
-        sim.add_vehicle(FV_ID, lane=MAIN_LANE, x_m=x_av + spec.distance_m, speed_mps=sc.av.fv_speed_mps, color=FV_COLOR)
+        setup_notes = hostile.setup(sim, fv_x_m=x_av + spec.distance_m)
+        # slow leaders and fast followers (sloppy or dense traffic) would make SUMO refuse the FV/RV
+        sim.clear_unsafe(lane=MAIN_LANE, x_m=x_av + spec.distance_m, speed_mps=sc.av.fv_speed_mps, vtype=hostile.fv_type)
+        sim.clear_unsafe(lane=RAMP_LANE, x_m=x_av - sc.av.rv_gap_m, speed_mps=sc.av.rv_speed_mps)
+        sim.add_vehicle(FV_ID, lane=MAIN_LANE, x_m=x_av + spec.distance_m, speed_mps=sc.av.fv_speed_mps,
+                        vtype=hostile.fv_type, color=FV_COLOR)
         sim.add_vehicle(RV_ID, lane=RAMP_LANE, x_m=x_av - sc.av.rv_gap_m, speed_mps=sc.av.rv_speed_mps, color=RV_COLOR)
         # The paper's RV follows the AV in the ramp lane; LC2013 would move it to the main
         # lane at once (the ramp ends), so it is held there until the AV has left the ramp.
@@ -147,18 +163,22 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
         if missing:
             raise SimulationError(f"SUMO could not insert {', '.join(missing)} at t={sim.time_s:.1f} s")
         sim.subscribe([FV_ID, RV_ID])  # results are available at once, no extra step
+        hostile.start(sim)
         t0 = sim.time_s
         method.start(start)
+        for detail in setup_notes:
+            method.log(0.0, "hostile", detail)
         cmd_speed = math.nan if method.sumo_drives else start.speed_mps
         while True:
             snap = _snapshot(sim, t0, veh.length_m, veh.width_m)
             if snap is None:
                 end_reason = "left"
                 break
-            hits = [n.vid for n in snap.neighbours if overlaps(snap.av, n, length_m=veh.length_m, width_m=veh.width_m)]
-            for vid in hits:
-                project_collisions.append({"t_rel_s": snap.t_rel_s, "other": vid})
+            hits, new_contacts = judge.update(snap.t_rel_s, snap.av, snap.neighbours)
+            contacts.extend(new_contacts)
             log.append(_row(snap, method, cmd_speed, hits))
+            for detail in hostile.update(sim, snap):
+                method.log(snap.t_rel_s, "hostile", detail)
             if rv_held and (snap.av_lane == MAIN_LANE or snap.rv is None):
                 if snap.rv is not None:
                     sim.hold_lane(RV_ID, False)
@@ -190,8 +210,14 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
     events.to_parquet(run_dir / "events.parquet", index=False)
     for name, table in method.artifacts().items():
         table.to_parquet(run_dir / f"{name}.parquet", index=False)
+    pd.DataFrame([{**c.__dict__, "av_at_fault": c.av_at_fault} for c in contacts],
+                 columns=["t_rel_s", "other", "kind", "av_at_fault"]).to_parquet(run_dir / "contacts.parquet", index=False)
     summary = summarise(sc, spec, steps, method, sumo_collisions=sumo_collisions,
-                        project_collisions=project_collisions, end_reason=end_reason)
+                        project_collisions=[{"t_rel_s": c.t_rel_s, "other": c.other} for c in contacts],
+                        end_reason=end_reason)
+    summary.update(safety_summary(sc, steps, contacts=contacts, sumo_collisions=sumo_collisions, av_id=AV_ID,
+                                  event_kinds=[e.kind for e in method.events],
+                                  fv_brake_s=hostile.fv_brake_s, rv_close_s=hostile.rv_close_s))
     summary["timing"] = {
         "wall_s": wall, "sumo_s": sumo_ns * 1e-9, "controller_s": sum(controller_ns) * 1e-9,
         "controller_median_us": float(np.median(controller_ns)) * 1e-3 if controller_ns else 0.0,

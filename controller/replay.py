@@ -15,12 +15,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import sys
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
@@ -31,6 +32,9 @@ from .gui_draw import GuiOverlay, Shot, format_label
 from .loop import RunSpec
 from .runlog import write_json_atomic
 from .sumo_tools import sumo_version
+
+if TYPE_CHECKING:
+    from .fcd_play import FcdStep
 
 TOL_CONTROLLER_M = 1e-6  # same SUMO, seed and controller: the same floats
 TOL_FCD_M = 1e-3  # fcd.xml holds positions to 4 decimals
@@ -117,7 +121,8 @@ class PathComparison:
             return f"replay matches the recording ({self.n_common} rows, largest deviation {self.max_dev_m:.3g} m)"
         parts = []
         if self.n_common:
-            where = ", ".join(f"{k}={v}" for k, v in self.worst.items() if k in self.keys)
+            where = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                              for k, v in self.worst.items() if k in self.keys)
             parts.append(f"largest deviation {self.max_dev_m:.3f} m at {where} "
                          f"(recorded x={self.worst['x_m']:.3f} m, y={self.worst['y_m']:.3f} m)")
         if not self.n_common == self.n_recorded == self.n_replayed:
@@ -136,7 +141,7 @@ def compare_paths(recorded: pd.DataFrame, replayed: pd.DataFrame, *, keys: tuple
     if len(both):
         i = int(dev.to_numpy().argmax())
         max_dev = float(dev.iloc[i])
-        worst = {k: both[k].iloc[i] for k in (*keys, "x_m", "y_m")}
+        worst = {k: both[k].tolist()[i] for k in (*keys, "x_m", "y_m")}  # as Python scalars
     return PathComparison(keys=keys, n_recorded=len(recorded), n_replayed=len(replayed), n_common=len(both),
                           max_dev_m=max_dev, worst=worst, tol_m=tol_m)
 
@@ -158,22 +163,32 @@ def _replay_controller(rec: RecordedRun, dest: Path, a: argparse.Namespace, over
 
 
 def _replay_fcd(rec: RecordedRun, dest: Path, a: argparse.Namespace, overlay: GuiOverlay,
-                steps: list) -> PathComparison:
+                steps: list[FcdStep]) -> PathComparison:
     from .fcd_play import fcd_frame, load_fcd, play_fcd
 
     sc = rec.scenario
     print(f"playing {rec.run_dir / 'fcd.xml'} ({len(steps)} timesteps) in {a.backend or 'libsumo'} + sumo-gui")
-    dest.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(dest, ignore_errors=True)  # an earlier replay's (checked by _check_out)
+    dest.mkdir(parents=True)
+    _write_record(dest, rec, "fcd")  # marks it as a replay's at once: an interrupted one can be redone
     play_fcd(sc, steps, dest, backend=a.backend or "libsumo", delay_ms=a.delay, overlay=overlay,
              gui_settings=_gui_settings(), label_at=recorded_labels(rec.steps, sc.run.step_s))
     played = load_fcd(dest / "fcd.xml")
     step_s = sc.run.step_s
 
-    def frame(fcd_steps: list) -> pd.DataFrame:
+    def frame(fcd_steps: list[FcdStep]) -> pd.DataFrame:
         f = fcd_frame(fcd_steps, step_s)
         return f.assign(time_s=(f.pop("step") * step_s).round(6))
 
     return compare_paths(frame(steps), frame(played), keys=("time_s", "vid"), tol_m=TOL_FCD_M)
+
+
+def _write_record(dest: Path, rec: RecordedRun, mode: str, result: PathComparison | None = None) -> None:
+    record: dict[str, Any] = {"run_dir": str(rec.run_dir.resolve()), "mode": mode, "sumo_version": sumo_version(),
+                              "status": "running" if result is None else "done"}
+    if result is not None:
+        record |= {"matches": result.matches, "max_deviation_m": result.max_dev_m, "rows_compared": result.n_common}
+    write_json_atomic(dest / REPLAY_RECORD, record)
 
 
 # -- the command ------------------------------------------------------------------------
@@ -222,7 +237,7 @@ def _cmd_replay(a: argparse.Namespace) -> int:
     rec = RecordedRun.load(run_dir, fcd=a.fcd)
     out = _check_out(a.out, run_dir)
     step_s = rec.scenario.run.step_s
-    fcd_steps: list = []
+    fcd_steps: list[FcdStep] = []
     if a.fcd:
         from .fcd_play import av_times, load_fcd
 
@@ -232,7 +247,7 @@ def _cmd_replay(a: argparse.Namespace) -> int:
     else:
         last = float(rec.steps["t_rel_s"].max())
     shot = _shot(a, step_s, last)
-    require_display(f"rampctl replay {run_dir}{' --fcd' if a.fcd else ''} ...")
+    require_display(f"rampctl replay {run_dir}{' --fcd' if a.fcd else ''} ...")  # before anything is written
     with tempfile.TemporaryDirectory(prefix="rampctl-replay-") as scratch:
         road = rec.scenario.road
         overlay = GuiOverlay(step_s=step_s, view_y_m=0.5 * (road.main_lane_y_m + road.ramp_lane_y_m), shot=shot,
@@ -243,10 +258,7 @@ def _cmd_replay(a: argparse.Namespace) -> int:
         else:
             result = _replay_controller(rec, dest, a, overlay)
         if out is not None:
-            write_json_atomic(out / REPLAY_RECORD, {
-                "run_dir": str(run_dir.resolve()), "mode": "fcd" if a.fcd else "controller",
-                "matches": result.matches, "max_deviation_m": result.max_dev_m, "rows_compared": result.n_common,
-                "sumo_version": sumo_version()})
+            _write_record(out, rec, "fcd" if a.fcd else "controller", result)
     _report(result, rec)
     if out is not None:
         print(f"replay directory: {out}")

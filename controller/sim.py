@@ -179,6 +179,34 @@ class Sim:
                 removed.append(vid)
         return removed
 
+    def clear_unsafe(self, *, lane: int, x_m: float, speed_mps: float, vtype: str = HUMAN_TYPE) -> list[str]:
+        """Remove background vehicles on ``lane`` that leave a vehicle of ``vtype`` placed at
+        ``x_m`` with ``speed_mps`` less than SUMO's secure gap, ahead (a slow leader) or
+        behind (a fast follower): SUMO refuses such an insertion. Returns their ids."""
+        k, t = self.k.vehicle, self.k.vehicletype
+        length = self.sc.vehicle.length_m
+
+        def secure_gap_m(v: float, tau: float, decel: float, v_lead: float, decel_lead: float) -> float:
+            # SUMO's MSCFModel::getSecureGap: own brake gap (with headway) minus the leader's
+            return max(0.0, v * tau + v * v / (2.0 * decel) - v_lead * v_lead / (2.0 * decel_lead))
+
+        tau, decel, min_gap = (float(f(vtype)) for f in (t.getTau, t.getDecel, t.getMinGap))
+        removed = []
+        for vid in k.getIDList():
+            if self._lane_of.get(k.getLaneID(vid)) != lane:
+                continue
+            x, v = float(k.getPosition(vid)[0]), float(k.getSpeed(vid))
+            if x > x_m:  # a leader: our gap to its rear
+                need = secure_gap_m(speed_mps, tau, decel, v, float(k.getDecel(vid))) + min_gap
+                unsafe = x - float(k.getLength(vid)) - x_m < need
+            else:  # a follower: its gap to our rear
+                need = secure_gap_m(v, float(k.getTau(vid)), float(k.getDecel(vid)), speed_mps, decel)
+                unsafe = x_m - length - x < need + float(k.getMinGap(vid))
+            if unsafe:
+                k.remove(vid)
+                removed.append(vid)
+        return removed
+
     def add_vehicle(self, vid: str, *, lane: int, x_m: float, speed_mps: float, vtype: str = HUMAN_TYPE,
                     color: tuple[int, int, int, int] | None = None) -> None:
         """Insert a vehicle with its front bumper at ``x_m`` on ``lane`` of the first edge."""
@@ -218,14 +246,32 @@ class Sim:
         k.setEmergencyDecel(vid, max(decel_mps2, float(k.getEmergencyDecel(vid))))
         k.slowDown(vid, to_speed_mps, (v - to_speed_mps) / decel_mps2)
 
-    def push(self, vid: str, *, accel_mps2: float, speed_mps: float) -> None:
+    def push(self, vid: str, *, accel_mps2: float, speed_mps: float, headway_s: float) -> None:
         """Make a background vehicle accelerate at ``accel_mps2`` toward ``speed_mps``, above
-        the speed limit if need be (its speed factor is raised); SUMO's safe speed still
-        keeps it from driving into a leader on its own lane."""
+        the speed limit if need be (its speed factor is raised), and follow at ``headway_s``
+        (SUMO's tau: a tailgater). SUMO's safe speed still keeps it from driving into a
+        leader on its own lane."""
         k = self.k.vehicle
         k.setAccel(vid, accel_mps2)
+        k.setTau(vid, headway_s)
         k.setSpeedFactor(vid, max(float(k.getSpeedFactor(vid)), speed_mps / self.sc.road.speed_limit_mps))
         k.setSpeed(vid, speed_mps)
+
+    def copy_vtype(self, src: str, dst: str, *, tau_s: float) -> None:
+        """A copy of vehicle type ``src`` with headway ``tau_s`` (SUMO refuses to insert a
+        vehicle closer than its safe gap, which grows with tau)."""
+        self.k.vehicletype.copy(src, dst)
+        self.k.vehicletype.setTau(dst, tau_s)
+
+    def hold_speed(self, vid: str, speed_mps: float) -> None:
+        """Keep a background vehicle at ``speed_mps`` (setSpeed; its safe speed still applies)."""
+        self.k.vehicle.setSpeed(vid, speed_mps)
+
+    def front_x(self, vid: str) -> float | None:
+        """x of a vehicle's front bumper now; None when it is not (or no longer) on the road."""
+        if vid not in self.k.vehicle.getIDList():
+            return None
+        return float(self.k.vehicle.getPosition(vid)[0])
 
     def subscribe(self, vids: list[str]) -> None:
         """Subscribe to the AV's surroundings and to the named vehicles (FV, RV)."""

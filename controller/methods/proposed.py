@@ -9,7 +9,12 @@ Phases:
   predictions; when it became unsafe a new plan is made from the current state,
   and when none is safe the manoeuvre is aborted.
 - ``abort``: a quintic back to the ramp-lane centre (or lane keeping when none is
-  safe); a main-lane plan is tried every step and taken as soon as one is safe.
+  safe and the body is still within the ramp lane); a main-lane plan is tried every
+  step and taken as soon as one is safe.
+- ``commit``: no safe plan either way and the body already reaches into the main
+  lane: the AV keeps the plan's path y(x) (which leaves the ramp lane before its end)
+  and brakes per IDM behind whatever is ahead in the lanes that path covers; a new
+  main-lane plan is taken as soon as one is safe (docs/safety.md).
 - ``main``: IDM behind the main-lane leader at the desired speed.
 """
 
@@ -21,10 +26,13 @@ from typing import Any
 
 import numpy as np
 
+from .. import quintic
 from ..config import Scenario
 from ..decision import Unsatisfaction
+from ..idm import integrate_longitudinal
 from ..plan import Plan
 from ..planner import ArrowClusterPlanner
+from ..safety import footprint
 from ..state import Command, Neighbour, Snapshot, VehicleState
 from .base import Method
 
@@ -73,6 +81,9 @@ class ProposedMethod(Method):
             if self._steps_since_check >= self._replan_every:
                 self._steps_since_check = 0
                 self._check_plan(snap)
+        elif self.phase == "commit" and self._try_plan(snap, self.sc.road.main_lane_y_m):
+            self.phase = "lane_change"
+            self.log(t, "plan", self._plan_detail())
 
         if self.phase in ("lane_change", "abort") and self.plan is not None:
             nxt = self.plan.trajectory.sample(t + self.dt - self.plan_t0_s)
@@ -82,6 +93,8 @@ class ProposedMethod(Method):
                 self.log(t + self.dt, "merge", f"x={nxt.x_m:.2f}")
             elif self.phase == "abort" and t + self.dt - self.plan_t0_s >= self.plan.trajectory.t_end_s - 1e-9:
                 self.phase, self.plan = "ramp", None
+        elif self.phase == "commit":
+            nxt = self._commit_step(snap)
         elif self.phase == "abort":  # no safe way back either: keep the lane, brake per IDM
             nxt = self.follow(snap, self.state, lane=0, y_m=self.state.y_m, desired_speed_mps=self.sc.av.desired_speed_mps,
                               stop_at_x_m=self.sc.road.ramp_length_m)
@@ -155,8 +168,6 @@ class ProposedMethod(Method):
             self.n_replans += 1
             self.log(t, "replan", self._plan_detail())
             return
-        self.n_aborts += 1
-        self.phase = "abort"
         # back on the ramp lane the AV must still be able to stop before its end, so the
         # way back has to end short of the stop point by the braking distance at its speed
         idm = self.sc.idm
@@ -164,9 +175,53 @@ class ProposedMethod(Method):
         x_back = (self.sc.road.ramp_length_m - idm.ramp_end_stop_margin_m
                   - v * v / (2.0 * idm.ramp_end_decel_mps2))
         back = self._plan(snap, self.sc.road.ramp_lane_y_m, x_back)
+        if not back.ok and not self._within_ramp_lane():
+            self.phase = "commit"  # half in the main lane: stopping there or turning back is worse
+            self.log(t, "commit", "no safe plan, body in the main lane: keep the path, brake for what is ahead")
+            return
+        self.n_aborts += 1
+        self.phase = "abort"
         self.plan = back if back.ok else None
         self.plan_t0_s = t
         self.log(t, "abort", "back to the ramp lane" if back.ok else "no safe way back: lane keeping")
+
+    def _within_ramp_lane(self) -> bool:
+        """The AV's body (its rotated extent) is still entirely on the ramp lane's side of the line."""
+        road, veh = self.sc.road, self.sc.vehicle
+        line = 0.5 * (road.main_lane_y_m + road.ramp_lane_y_m)
+        _, cy, _, half_y = footprint(self.state, length_m=veh.length_m, width_m=veh.width_m)
+        return (cy + half_y <= line) if road.ramp_lane_y_m < line else (cy - half_y >= line)
+
+    def _in_path(self, n: Neighbour) -> bool:
+        """Whether ``n`` is in the lateral band the AV's body sweeps from here to the main lane."""
+        veh, margin = self.sc.vehicle, self.sc.planner.lateral_margin_m
+        _, cy, _, half_y = footprint(self.state, length_m=veh.length_m, width_m=veh.width_m)
+        y_main = self.sc.road.main_lane_y_m
+        lo, hi = min(cy, y_main) - half_y - margin, max(cy, y_main) + half_y + margin
+        _, ny, _, n_half = footprint(n.state, length_m=n.length_m, width_m=n.width_m)
+        return ny + n_half > lo and ny - n_half < hi
+
+    def _commit_step(self, snap: Snapshot) -> VehicleState:
+        """Along the plan's path y(x), at the IDM speed behind the nearest vehicle in the path."""
+        tr = self.plan.trajectory
+        st, veh = self.state, self.sc.vehicle
+        ahead = [n for n in snap.neighbours if n.state.x_m > st.x_m and self._in_path(n)]
+        leader = min(ahead, key=lambda n: n.state.x_m, default=None)
+        v_x = st.speed_mps * math.cos(st.heading_rad)
+        along = VehicleState(x_m=st.x_m, y_m=st.y_m, heading_rad=0.0, speed_mps=v_x)
+        a = min(max(self._idm_behind(along, leader, self.sc.av.desired_speed_mps), -veh.max_decel_mps2),
+                veh.max_accel_mps2)
+        x, v_x, _ = integrate_longitudinal(x_m=st.x_m, speed_mps=v_x, accel_mps2=a, dt_s=self.dt,
+                                           max_speed_mps=veh.max_speed_mps)
+        xr = min(x - tr.x0_m, tr.x_end_m)
+        y, slope = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1))
+        if x - tr.x0_m >= tr.x_end_m:
+            self.phase, slope = "main", 0.0
+            self.unsat.reset()
+            self.log(snap.t_rel_s + self.dt, "merge", f"x={x:.2f} (committed)")
+        speed = v_x * math.sqrt(1.0 + slope * slope)
+        return VehicleState(x_m=x, y_m=y, heading_rad=math.atan(slope), speed_mps=speed,
+                            accel_mps2=(speed - st.speed_mps) / self.dt)
 
     def _plan_detail(self) -> str:
         tr = self.plan.trajectory
