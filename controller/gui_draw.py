@@ -165,15 +165,16 @@ class GuiOverlay:
             self._clear(k)
             if plan is not None:
                 self._add_plan(k, plan)
-        if self._candidates and not frame.show_candidates:  # the manoeuvre is over: keep the chosen path
-            for pid in self._candidates:
-                k.polygon.remove(pid)
-            self._candidates = []
+        if not frame.show_candidates:  # the manoeuvre is over: keep the chosen path only
+            self._remove_candidates(k)
 
-    def _clear(self, k: Any) -> None:
+    def _remove_candidates(self, k: Any) -> None:
         for pid in self._candidates:
             k.polygon.remove(pid)
         self._candidates = []
+
+    def _clear(self, k: Any) -> None:
+        self._remove_candidates(k)
         if self._chosen:
             k.polygon.remove(CHOSEN_ID)
             self._chosen = False

@@ -101,7 +101,10 @@ class GroupStats:
     ttc_p10_s: float
     ttc_median_s: float
     ttc_below_warn_runs: int
+    ttc_below_warn_partners: str  # who the AV had those TTCs with, e.g. "rv 12, ramp.3 1"
+    ttc_fv_min_s: float
     ttc_fv_median_s: float
+    ttc_rv_min_s: float
     ttc_rv_median_s: float
     av_caused_run_ids: tuple[str, ...]
 
@@ -109,6 +112,9 @@ class GroupStats:
     def of(cls, group: str, runs: pd.DataFrame) -> "GroupStats":
         ok = runs[runs["status"] == "ok"]
         ttc = _num(ok, "min_ttc_s", math.inf).to_numpy()  # null = never on a collision course
+        fv, rv = (_num(ok, c, math.inf).to_numpy() for c in ("min_ttc_fv_s", "min_ttc_rv_s"))
+        partners = ok.loc[ttc < TTC_WARN_S, "min_ttc_partner"] if "min_ttc_partner" in ok else pd.Series(dtype=str)
+        role = partners.map(lambda p: p if p in ("fv", "rv") else "other")
         av_caused = _num(ok, "av_caused_collisions", 0) > 0
         return cls(
             group=group, runs=len(runs), failed=int((runs["status"] != "ok").sum()),
@@ -123,8 +129,9 @@ class GroupStats:
             ramp_overrun_runs=int((_num(ok, "ramp_overrun_m", 0) > 0).sum()),
             ttc_min_s=_quantile(ttc, 0.0), ttc_p10_s=_quantile(ttc, 0.1), ttc_median_s=_quantile(ttc, 0.5),
             ttc_below_warn_runs=int((ttc < TTC_WARN_S).sum()),
-            ttc_fv_median_s=_quantile(_num(ok, "min_ttc_fv_s", math.inf).to_numpy(), 0.5),
-            ttc_rv_median_s=_quantile(_num(ok, "min_ttc_rv_s", math.inf).to_numpy(), 0.5),
+            ttc_below_warn_partners=", ".join(f"{k} {n}" for k, n in role.value_counts().items()),
+            ttc_fv_min_s=_quantile(fv, 0.0), ttc_fv_median_s=_quantile(fv, 0.5),
+            ttc_rv_min_s=_quantile(rv, 0.0), ttc_rv_median_s=_quantile(rv, 0.5),
             av_caused_run_ids=tuple(ok.loc[av_caused, "run_id"]),
         )
 
@@ -143,19 +150,22 @@ def results_markdown(stats: Sequence[GroupStats], *, command: str, wall_s: float
     t1 = ["| scenario | runs | failed | merged | collision runs: project / SUMO | caused by the AV | by others "
           "| runs with aborts (aborts) | replans | commits | ramp-end stops | ramp overruns |",
           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    t2 = ["| scenario | min | p10 | median | runs < 3 s | median to FV | median to RV |",
+    t2 = ["| scenario | min | p10 | median | runs < 3 s (with) | FV: min / median | RV: min / median |",
           "|---|---:|---:|---:|---:|---:|---:|"]
     for g in stats:
         t1.append(f"| {g.group} | {g.runs} | {g.failed} | {g.merged} | {g.project_collision_runs} / "
                   f"{g.sumo_collision_runs} | {g.av_caused_runs} | {g.other_caused_runs} | {g.abort_runs} "
                   f"({g.aborts}) | {g.replans} | {g.commits} | {g.ramp_stop_runs} | {g.ramp_overrun_runs} |")
+        with_ = f" ({g.ttc_below_warn_partners})" if g.ttc_below_warn_runs else ""
         t2.append(f"| {g.group} | {_s(g.ttc_min_s)} | {_s(g.ttc_p10_s)} | {_s(g.ttc_median_s)} | "
-                  f"{g.ttc_below_warn_runs} | {_s(g.ttc_fv_median_s)} | {_s(g.ttc_rv_median_s)} |")
+                  f"{g.ttc_below_warn_runs}{with_} | {_s(g.ttc_fv_min_s)} / {_s(g.ttc_fv_median_s)} | "
+                  f"{_s(g.ttc_rv_min_s)} / {_s(g.ttc_rv_median_s)} |")
     caused = [rid for g in stats for rid in (f"{g.group}: {r}" for r in g.av_caused_run_ids)]
     tail = ("Runs with a collision caused by the AV: " + ("none." if not caused else "; ".join(caused)))
     return "\n".join([head, "", "Collisions and behaviour (counts of runs unless noted):", "", *t1, "",
-                      "Minimum TTC per run (s), to any vehicle in range unless noted; inf: never on a "
-                      "collision course:", "", *t2, "", tail])
+                      "Minimum TTC per run (s), its distribution over the runs (p10, lower median), to any "
+                      "vehicle in range unless noted; inf: never on a collision course; (with): the vehicle of "
+                      "each run's minimum below 3 s (other = background traffic):", "", *t2, "", tail])
 
 
 def write_doc(doc: Path, body: str) -> None:

@@ -33,7 +33,11 @@ GUI_TIMEOUT_S = 60
 SIZE = (1200, 400)
 AV_RED, FV_YELLOW, RV_BLUE, CHOSEN_MAGENTA = (255, 0, 0), (255, 200, 0), (120, 120, 255), (220, 0, 200)
 
-needs_xvfb = pytest.mark.skipif(XVFB_RUN is None, reason="xvfb-run not found: `make sysdeps` installs xvfb and xauth")
+
+def gui_test(fn):
+    """Marked ``gui``; skipped, with the reason, where Xvfb is missing."""
+    skip = pytest.mark.skipif(XVFB_RUN is None, reason="xvfb-run not found: `make sysdeps` installs xvfb and xauth")
+    return pytest.mark.gui(skip(fn))
 
 
 def _gui_cli(args: list[str]) -> subprocess.CompletedProcess:
@@ -135,7 +139,7 @@ def _check_picture(path: Path, run_dir: Path, at_s: float) -> np.ndarray:
 
 
 # -- the command under Xvfb -------------------------------------------------------------------
-@needs_xvfb
+@gui_test
 def test_replay_screenshot_and_same_trajectory(recording, at_s, tmp_path):
     before = _digest(recording)
     shot, out = tmp_path / "shot.png", tmp_path / "replay"
@@ -153,14 +157,14 @@ def test_replay_screenshot_and_same_trajectory(recording, at_s, tmp_path):
     assert _digest(recording) == before, "the recording was modified"
 
 
-@needs_xvfb
+@gui_test
 def test_replay_with_traci_matches(recording):
     proc = _gui_cli(["replay", str(recording), "--backend", "traci"])
     assert proc.returncode == 0, proc.stderr
     assert "replay matches the recording" in proc.stdout
 
 
-@needs_xvfb
+@gui_test
 def test_mismatch_is_a_warning_with_the_largest_deviation(recording, tmp_path):
     tampered = tmp_path / "rec"
     shutil.copytree(recording, tampered)
@@ -175,7 +179,7 @@ def test_mismatch_is_a_warning_with_the_largest_deviation(recording, tmp_path):
     assert "replay matches" not in proc.stdout
 
 
-@needs_xvfb
+@gui_test
 def test_fcd_playback(recording, at_s, tmp_path):
     shot, out = tmp_path / "fcd.png", tmp_path / "played"
     proc = _gui_cli(["replay", str(recording), "--fcd", "--screenshot", str(shot), "--at", str(at_s),

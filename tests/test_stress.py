@@ -71,12 +71,14 @@ def test_group_stats_and_markdown():
         "other_caused_collisions": [0, 0, None], "aborts": [1, 0, None], "replans": [2, 3, None],
         "commits": [0, 1, None], "ramp_stop_x_m": [None, 168.0, None], "ramp_overrun_m": [0.0, 0.0, None],
         "min_ttc_s": [None, 2.0, None], "min_ttc_fv_s": [None, 4.0, None], "min_ttc_rv_s": [5.0, None, None],
+        "min_ttc_partner": ["", "fv", ""],
     })
     g = GroupStats.of("s", runs)
     assert (g.runs, g.failed, g.merged, g.project_collision_runs, g.av_caused_runs) == (3, 1, 1, 1, 1)
     assert (g.abort_runs, g.aborts, g.replans, g.commits, g.ramp_stop_runs) == (1, 1, 5, 1, 1)
     assert g.ttc_min_s == 2.0 and g.ttc_below_warn_runs == 1  # null TTC = inf, never on a collision course
     assert g.ttc_median_s == 2.0 and g.ttc_fv_median_s == 4.0 and g.ttc_rv_median_s == 5.0  # lower median
+    assert g.ttc_below_warn_partners == "fv 1" and g.ttc_fv_min_s == 4.0
     assert g.av_caused_run_ids == ("b",)
     md = results_markdown([g], command="python -m controller.stress", wall_s=60.0, grid="1 x 1")
     assert "| s | 3 | 1 | 1 | 1 / 0 | 1 | 0 | 1 (1) | 5 | 1 | 1 | 0 |" in md and "s: b" in md

@@ -76,6 +76,8 @@ class ProposedMethod(Method):
             if self.decision_time_s is not None and self._try_plan(snap, self.sc.road.main_lane_y_m):
                 self.phase = "lane_change"
                 self.log(t, "plan", self._plan_detail())
+            elif self.phase == "abort" and self.plan is not None:
+                self._check_back(snap)
         elif self.phase == "lane_change":
             self._steps_since_check += 1
             if self._steps_since_check >= self._replan_every:
@@ -96,8 +98,7 @@ class ProposedMethod(Method):
         elif self.phase == "commit":
             nxt = self._commit_step(snap)
         elif self.phase == "abort":  # no safe way back either: keep the lane, brake per IDM
-            nxt = self.follow(snap, self.state, lane=0, y_m=self.state.y_m, desired_speed_mps=self.sc.av.desired_speed_mps,
-                              stop_at_x_m=self.sc.road.ramp_length_m)
+            nxt = self._keep_lane_step(snap)
         elif self.phase == "main":
             nxt = self.follow(snap, self.state, lane=1, y_m=self.sc.road.main_lane_y_m,
                               desired_speed_mps=self.sc.av.desired_speed_mps)
@@ -168,13 +169,7 @@ class ProposedMethod(Method):
             self.n_replans += 1
             self.log(t, "replan", self._plan_detail())
             return
-        # back on the ramp lane the AV must still be able to stop before its end, so the
-        # way back has to end short of the stop point by the braking distance at its speed
-        idm = self.sc.idm
-        v = self.state.speed_mps
-        x_back = (self.sc.road.ramp_length_m - idm.ramp_end_stop_margin_m
-                  - v * v / (2.0 * idm.ramp_end_decel_mps2))
-        back = self._plan(snap, self.sc.road.ramp_lane_y_m, x_back)
+        back = self._back_plan(snap)
         if not back.ok and not self._within_ramp_lane():
             self.phase = "commit"  # half in the main lane: stopping there or turning back is worse
             self.log(t, "commit", "no safe plan, body in the main lane: keep the path, brake for what is ahead")
@@ -185,6 +180,23 @@ class ProposedMethod(Method):
         self.plan_t0_s = t
         self.log(t, "abort", "back to the ramp lane" if back.ok else "no safe way back: lane keeping")
 
+    def _back_plan(self, snap: Snapshot) -> Plan:
+        """A way back to the ramp-lane centre. Back there the AV must still be able to stop
+        before the ramp end, so it has to end short of the stop point by the braking
+        distance at its speed."""
+        idm = self.sc.idm
+        v = self.state.speed_mps
+        x_back = self.sc.road.ramp_length_m - idm.ramp_end_stop_margin_m - v * v / (2.0 * idm.ramp_end_decel_mps2)
+        return self._plan(snap, self.sc.road.ramp_lane_y_m, x_back)
+
+    def _check_back(self, snap: Snapshot) -> None:
+        """The way back is checked like a plan: when it became unsafe, a new one or lane keeping."""
+        if self.planner.is_safe(self.plan.trajectory, t_from_s=snap.t_rel_s - self.plan_t0_s, obstacles=snap.neighbours):
+            return
+        back = self._back_plan(snap)
+        self.plan, self.plan_t0_s = (back if back.ok else None), snap.t_rel_s
+        self.log(snap.t_rel_s, "replan_back", "new way back" if back.ok else "way back unsafe: lane keeping")
+
     def _within_ramp_lane(self) -> bool:
         """The AV's body (its rotated extent) is still entirely on the ramp lane's side of the line."""
         road, veh = self.sc.road, self.sc.vehicle
@@ -192,27 +204,45 @@ class ProposedMethod(Method):
         _, cy, _, half_y = footprint(self.state, length_m=veh.length_m, width_m=veh.width_m)
         return (cy + half_y <= line) if road.ramp_lane_y_m < line else (cy - half_y >= line)
 
-    def _in_path(self, n: Neighbour) -> bool:
-        """Whether ``n`` is in the lateral band the AV's body sweeps from here to the main lane."""
+    def _band_leader(self, snap: Snapshot, *, to_y_m: float) -> Neighbour | None:
+        """Nearest vehicle ahead in the lateral band the AV's body sweeps from where it is to
+        ``to_y_m`` (either lane: between lanes a ramp-lane leader is as real as a main-lane one)."""
         veh, margin = self.sc.vehicle, self.sc.planner.lateral_margin_m
         _, cy, _, half_y = footprint(self.state, length_m=veh.length_m, width_m=veh.width_m)
-        y_main = self.sc.road.main_lane_y_m
-        lo, hi = min(cy, y_main) - half_y - margin, max(cy, y_main) + half_y + margin
-        _, ny, _, n_half = footprint(n.state, length_m=n.length_m, width_m=n.width_m)
-        return ny + n_half > lo and ny - n_half < hi
+        lo, hi = min(cy, to_y_m) - half_y - margin, max(cy, to_y_m) + half_y + margin
 
-    def _commit_step(self, snap: Snapshot) -> VehicleState:
-        """Along the plan's path y(x), at the IDM speed behind the nearest vehicle in the path."""
-        tr = self.plan.trajectory
+        def in_band(n: Neighbour) -> bool:
+            _, ny, _, n_half = footprint(n.state, length_m=n.length_m, width_m=n.width_m)
+            return ny + n_half > lo and ny - n_half < hi
+
+        ahead = [n for n in snap.neighbours if n.state.x_m > self.state.x_m and in_band(n)]
+        return min(ahead, key=lambda n: n.state.x_m, default=None)
+
+    def _brake_along(self, leader: Neighbour | None, *, stop_at_x_m: float | None = None) -> tuple[float, float]:
+        """One IDM step (x, longitudinal speed) behind ``leader``, up to the hard-braking limit."""
         st, veh = self.state, self.sc.vehicle
-        ahead = [n for n in snap.neighbours if n.state.x_m > st.x_m and self._in_path(n)]
-        leader = min(ahead, key=lambda n: n.state.x_m, default=None)
         v_x = st.speed_mps * math.cos(st.heading_rad)
         along = VehicleState(x_m=st.x_m, y_m=st.y_m, heading_rad=0.0, speed_mps=v_x)
-        a = min(max(self._idm_behind(along, leader, self.sc.av.desired_speed_mps), -veh.max_decel_mps2),
-                veh.max_accel_mps2)
+        a = self._idm_behind(along, leader, self.sc.av.desired_speed_mps)
+        if stop_at_x_m is not None:
+            a = min(a, self.stop_cap_accel(along, stop_at_x_m=stop_at_x_m))
+        a = min(max(a, -veh.max_decel_mps2), veh.max_accel_mps2)
         x, v_x, _ = integrate_longitudinal(x_m=st.x_m, speed_mps=v_x, accel_mps2=a, dt_s=self.dt,
                                            max_speed_mps=veh.max_speed_mps)
+        return x, v_x
+
+    def _keep_lane_step(self, snap: Snapshot) -> VehicleState:
+        """No safe way back, body within the ramp lane: hold y, brake for what is ahead, stop
+        before the ramp end."""
+        x, v = self._brake_along(self._band_leader(snap, to_y_m=self.state.y_m),
+                                 stop_at_x_m=self.sc.road.ramp_length_m)
+        return VehicleState(x_m=x, y_m=self.state.y_m, heading_rad=0.0, speed_mps=v,
+                            accel_mps2=(v - self.state.speed_mps) / self.dt)
+
+    def _commit_step(self, snap: Snapshot) -> VehicleState:
+        """Along the plan's path y(x), braking for the nearest vehicle in the band it sweeps."""
+        tr = self.plan.trajectory
+        x, v_x = self._brake_along(self._band_leader(snap, to_y_m=self.sc.road.main_lane_y_m))
         xr = min(x - tr.x0_m, tr.x_end_m)
         y, slope = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1))
         if x - tr.x0_m >= tr.x_end_m:
@@ -221,7 +251,7 @@ class ProposedMethod(Method):
             self.log(snap.t_rel_s + self.dt, "merge", f"x={x:.2f} (committed)")
         speed = v_x * math.sqrt(1.0 + slope * slope)
         return VehicleState(x_m=x, y_m=y, heading_rad=math.atan(slope), speed_mps=speed,
-                            accel_mps2=(speed - st.speed_mps) / self.dt)
+                            accel_mps2=(speed - self.state.speed_mps) / self.dt)
 
     def _plan_detail(self) -> str:
         tr = self.plan.trajectory
