@@ -22,8 +22,9 @@ sysdeps:
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq xvfb xauth >/dev/null) \
 	  || echo "warning: could not install xvfb; sumo-gui tests will be skipped"; }
 
+# the sweep exits 1 when some runs failed: they are recorded, the figures still follow
 run: install
-	$(BIN)/rampctl sweep scenarios/paper.toml --out $(RESULTS) --resume
+	$(BIN)/rampctl sweep scenarios/paper.toml --out $(RESULTS) --resume || [ $$? -eq 1 ]
 	$(BIN)/rampctl trajectories scenarios/paper.toml --out $(RESULTS)/trajectories
 	$(BIN)/rampctl figures $(RESULTS)
 
@@ -39,6 +40,8 @@ stress: install
 bench: install
 	$(BIN)/python benchmarks/planner.py
 	$(BIN)/python benchmarks/loop.py
+	$(BIN)/python benchmarks/sweep.py
+	$(BIN)/python benchmarks/trajectories.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache

@@ -31,6 +31,8 @@ NUMERIC_RUN_COLUMNS = (
     "distance_m", "seed", "collisions", "sumo_collisions", "project_collisions", "decision_time_s",
     "lane_change_start_s", "lane_change_end_s", "lane_change_duration_s", "merge_x_m", "mean_speed_mps",
     "std_speed_mps", "min_ttc_fv_s", "ttc_fv_at_lane_change_start_s", "aborts", "replans", "duration_s",
+    "min_ttc_rv_s", "min_ttc_s", "av_caused_collisions", "other_caused_collisions", "sumo_av_collider",
+    "commits", "ramp_overrun_m", "ramp_stop_room_m", "ramp_stop_x_m", "fv_brake_s", "rv_close_s",
 )
 BOOL_RUN_COLUMNS = ("merged", "stopped_on_ramp")
 

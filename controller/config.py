@@ -13,6 +13,7 @@ import hashlib
 import math
 import tomllib
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
@@ -298,10 +299,16 @@ def _coerce(key: str, tp: Any, value: Any, meta: dict[str, Any]) -> Any:
     return value
 
 
+@cache
+def _hints(cls: type) -> dict[str, Any]:
+    """Resolved field types per class (resolving them costs ~ms per scenario load)."""
+    return get_type_hints(cls)
+
+
 def _build(cls: type, raw: Any, prefix: str) -> Any:
     if not isinstance(raw, dict):
         raise InputError(f"{prefix or 'scenario'}: expected a table, got {raw!r}")
-    hints = get_type_hints(cls)
+    hints = _hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(raw) - set(fields))
     if unknown:

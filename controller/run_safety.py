@@ -12,8 +12,7 @@ import pandas as pd
 
 from .config import Scenario
 from .safety import Contact
-
-RAMP_LANE = 0  # controller.sim.RAMP_LANE (not imported: this module needs no SUMO)
+from .sim import RAMP_LANE
 STOP_SPEED_MPS = 0.1  # "stopped" below this, as the summary's stopped_on_ramp
 
 

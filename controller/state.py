@@ -88,4 +88,4 @@ class Command:
     heading_rad: float
     speed_mps: float
     accel_mps2: float
-    phase: str  # "ramp" | "lane_change" | "abort" | "main" | "stop"
+    phase: str  # "ramp" | "lane_change" | "abort" | "commit" | "main" | "stop"

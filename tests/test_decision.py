@@ -43,13 +43,13 @@ def test_decision_time_equals_the_analytic_value_at_constant_speed(v_av, thresho
 
 
 def test_default_threshold_at_the_papers_speeds():
-    # 22 m/s against 26.4 m/s: rate 1/6, 0.18 s threshold -> 1.08 s -> 11 steps
+    # 22 m/s against 26.4 m/s: rate 1/6, 0.19 s threshold -> 1.14 s -> 12 steps
     cfg = DecisionConfig()
     t = decision_time_s(threshold_s=cfg.threshold_s, gain_threshold_s=cfg.gain_threshold_s,
                         desired_speed_mps=V_DES, speed_mps=22.0, step_s=DT)
-    assert t == pytest.approx(1.1)
+    assert t == pytest.approx(1.2)
     u = Unsatisfaction(cfg, desired_speed_mps=V_DES, step_s=DT)
-    assert _run_until_trigger(u, 22.0, V_DES) == pytest.approx(1.1)
+    assert _run_until_trigger(u, 22.0, V_DES) == pytest.approx(1.2)
 
 
 def test_gain_condition_uses_c_vir():

@@ -149,7 +149,9 @@ class ProposedMethod(Method):
                                  v_end_mps=v_end, clear_y_m=clear if side > 0 else None)
 
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
-        plan = self._plan(snap, y_target_m, self.sc.road.ramp_length_m)
+        # the clear rule holds the front bumper's corner line; the turned body's front corner
+        # runs up to half a width ahead of the bumper, so the line is crossed that much earlier
+        plan = self._plan(snap, y_target_m, self.sc.road.ramp_length_m - 0.5 * self.sc.vehicle.width_m)
         if not plan.ok:
             return False
         self.plan, self.plan_t0_s = plan, snap.t_rel_s
@@ -163,6 +165,12 @@ class ProposedMethod(Method):
         assert self.plan is not None
         elapsed = snap.t_rel_s - self.plan_t0_s
         if self.planner.is_safe(self.plan.trajectory, t_from_s=elapsed, obstacles=snap.neighbours):
+            return
+        # a follower closing in on the lane the AV is leaving: braking or turning back would
+        # only bring the two closer, so such a conflict alone keeps the plan (docs/safety.md)
+        ahead_of_it = [n for n in snap.neighbours if not self._origin_follower(n)]
+        if len(ahead_of_it) < len(snap.neighbours) and self.planner.is_safe(
+                self.plan.trajectory, t_from_s=elapsed, obstacles=ahead_of_it):
             return
         t = snap.t_rel_s
         if self._try_plan(snap, self.sc.road.main_lane_y_m):
@@ -196,6 +204,11 @@ class ProposedMethod(Method):
         back = self._back_plan(snap)
         self.plan, self.plan_t0_s = (back if back.ok else None), snap.t_rel_s
         self.log(snap.t_rel_s, "replan_back", "new way back" if back.ok else "way back unsafe: lane keeping")
+
+    def _origin_follower(self, n: Neighbour) -> bool:
+        """A ramp-lane vehicle entirely behind the AV's body (the lane the AV is leaving)."""
+        st = self.state
+        return n.lane == 0 and n.state.x_m <= st.x_m - self.sc.vehicle.length_m * math.cos(st.heading_rad)
 
     def _within_ramp_lane(self) -> bool:
         """The AV's body (its rotated extent) is still entirely on the ramp lane's side of the line."""
