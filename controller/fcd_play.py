@@ -91,13 +91,13 @@ def playback_routes(sc: Scenario, path: Path) -> Path:
 
 
 def play_fcd(sc: Scenario, steps: list[FcdStep], out_dir: Path, *, backend: str, delay_ms: float,
-             overlay: GuiOverlay, gui_settings: Path | None,
+             overlay: GuiOverlay,
              label_at: Callable[[float], str] = lambda t_rel_s: "") -> None:
     """Play ``steps`` in sumo-gui; SUMO's own outputs (its ``fcd.xml`` too) go to ``out_dir``."""
     routes = playback_routes(sc, Path(out_dir) / "playback.rou.xml")
     av_span = av_times(steps)
     with Sim(sc, routes=routes, outputs=SimOutputs.in_dir(Path(out_dir)), seed=0, backend=backend, gui=True,
-             gui_settings=gui_settings, delay_ms=delay_ms) as sim:
+             delay_ms=delay_ms) as sim:
         k = sim.k
         types = set(k.vehicletype.getIDList())
         on_road: set[str] = set()

@@ -29,7 +29,7 @@ from .hostile import HostileTraffic
 from .run_safety import safety_summary
 from .safety import Contact, ContactJudge, ttc_2d
 from .sim import AV_ID, MAIN_LANE, RAMP_LANE, Sim, SimOutputs
-from .state import Command, Neighbour, Snapshot, VehicleState
+from .state import Neighbour, Snapshot, VehicleState
 from .sumo_tools import sumo_version
 
 FV_ID, RV_ID = "fv", "rv"
@@ -87,13 +87,13 @@ def _row(snap: Snapshot, method: Method, cmd_speed: float, overlap_ids: list[str
     def ttc(nb: Neighbour) -> float:
         return ttc_2d(av, nb, av_length_m=snap.av_length_m, av_width_m=snap.av_width_m, lane_centres_y_m=lanes)
 
+    in_range = {n.vid: ttc(n) for n in snap.neighbours}
     for tag, nb in (("fv", snap.fv), ("rv", snap.rv)):
         row[f"{tag}_x_m"] = nb.state.x_m if nb else math.nan
         row[f"{tag}_y_m"] = nb.state.y_m if nb else math.nan
         row[f"{tag}_speed_mps"] = nb.state.speed_mps if nb else math.nan
-        row[f"ttc_{tag}_s"] = ttc(nb) if nb else math.nan
-    ttcs = [(ttc(n), n.vid) for n in snap.neighbours]
-    ttc_min, ttc_id = min(ttcs, default=(math.inf, ""))
+        row[f"ttc_{tag}_s"] = (in_range[nb.vid] if nb.vid in in_range else ttc(nb)) if nb else math.nan
+    ttc_min, ttc_id = min(((v, k) for k, v in in_range.items()), default=(math.inf, ""))
     row["ttc_min_s"], row["ttc_min_id"] = ttc_min, ttc_id if math.isfinite(ttc_min) else ""  # any vehicle in range
     row["n_neighbours"] = len(snap.neighbours)
     row["overlap_ids"] = ",".join(overlap_ids)
@@ -133,9 +133,8 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
     sumo_ns = 0
     wall0 = time.perf_counter()
     end_reason = "timeout"
-    gui_settings = Path(__file__).resolve().parent.parent / "sumo_net" / "gui-settings.xml"
     with Sim(sc, routes=routes, outputs=outputs, seed=spec.seed, backend=spec.backend, gui=gui,
-             gui_settings=gui_settings if gui and gui_settings.is_file() else None, delay_ms=delay_ms) as sim:
+             delay_ms=delay_ms) as sim:
         sim.run_until(sc.run.warmup_s)
         x_av = sc.av.start_x_m
         placements = ((MAIN_LANE, x_av + spec.distance_m, sc.av.fv_speed_mps),
@@ -212,8 +211,7 @@ def execute_run(sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False
         table.to_parquet(run_dir / f"{name}.parquet", index=False)
     pd.DataFrame([{**c.__dict__, "av_at_fault": c.av_at_fault} for c in contacts],
                  columns=["t_rel_s", "other", "kind", "av_at_fault"]).to_parquet(run_dir / "contacts.parquet", index=False)
-    summary = summarise(sc, spec, steps, method, sumo_collisions=sumo_collisions,
-                        project_collisions=[{"t_rel_s": c.t_rel_s, "other": c.other} for c in contacts],
+    summary = summarise(sc, spec, steps, method, sumo_collisions=sumo_collisions, contacts=contacts,
                         end_reason=end_reason)
     summary.update(safety_summary(sc, steps, contacts=contacts, sumo_collisions=sumo_collisions, av_id=AV_ID,
                                   event_kinds=[e.kind for e in method.events],
@@ -234,7 +232,7 @@ def _first_time(mask: np.ndarray, t: np.ndarray) -> float:
 
 
 def summarise(sc: Scenario, spec: RunSpec, steps: pd.DataFrame, method: Method, *,
-              sumo_collisions: list[dict[str, Any]], project_collisions: list[dict[str, Any]],
+              sumo_collisions: list[dict[str, Any]], contacts: list[Contact],
               end_reason: str) -> dict[str, Any]:
     t = steps["t_rel_s"].to_numpy()
     y = steps["av_y_m"].to_numpy()
@@ -247,7 +245,7 @@ def summarise(sc: Scenario, spec: RunSpec, steps: pd.DataFrame, method: Method, 
     ttc = steps["ttc_fv_s"].to_numpy(dtype=float)
     ttc_finite = ttc[np.isfinite(ttc)]
     i_start = np.flatnonzero(t == lc_start)
-    others = sorted({c["other"] for c in project_collisions})
+    others = sorted({c.other for c in contacts})
     collided_with = sorted({c["victim"] if c["collider"] == AV_ID else c["collider"] for c in sumo_collisions})
     n_sumo = len(collided_with)
     n_project = len(others)

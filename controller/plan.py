@@ -5,7 +5,7 @@
 :class:`CandidateTable` and :class:`QuinticTrajectory` is what
 :meth:`controller.planner.ArrowClusterPlanner.plan` and
 :func:`controller.planner_reference.plan_reference` return;
-:func:`abort_trajectory` the smooth way back to the ramp-lane centre.
+:func:`remainder_is_safe` re-checks an accepted plan against fresh predictions.
 """
 
 from __future__ import annotations
@@ -135,11 +135,6 @@ class QuinticTrajectory:
         return self.x0_m + xr, y, np.where(after, self.v_end_mps, v)
 
     @property
-    def duration_s(self) -> float:
-        """T, the duration of the manoeuvre (same as ``t_end_s``)."""
-        return self.t_end_s
-
-    @property
     def t_end_abs_s(self) -> float:
         return self.t0_s + self.t_end_s
 
@@ -197,11 +192,6 @@ class Plan:
         c = self.candidates
         return {k: float(getattr(c, k)[self.chosen]) for k in ("U_yx", "U_xt", "U_risk", "U_total")}
 
-    @property
-    def best_loss(self) -> float:
-        """U_total of the chosen candidate (inf when nothing is feasible)."""
-        return math.inf if self.chosen is None else float(self.candidates.U_total[self.chosen])
-
     def candidate_paths_frame(self, num_points: int = 50):
         """:meth:`candidate_paths` in long format (Fig. 2): m, n, point, t_s, x_m, y_m, feasible, chosen."""
         import pandas as pd  # lazy, as in CandidateTable.to_frame
@@ -227,40 +217,18 @@ class Plan:
         return c.x0_m + xr, y
 
 
-def abort_trajectory(start: VehicleState, *, y_ramp_m: float, vehicle: VehicleConfig, duration_s: float,
-                     end_speed_mps: float | None = None, t_now_s: float = 0.0) -> QuinticTrajectory:
-    """A quintic from ``start`` back to the ramp-lane centre (y_ramp, level) in ``duration_s``.
-
-    Same boundary conditions as eq. 7 with y_target = y_ramp; the x-t end speed is
-    ``end_speed_mps`` (default: the current longitudinal speed) and the end distance
-    the one a linear speed change covers, ``T (x'_s + v_end) / 2`` (at least 1 m),
-    which keeps x(t) close to a constant acceleration. No safety check: prefer
-    ``planner.plan(start, y_target_m=y_ramp, ...)`` and use this as the fallback.
-    """
-    L = vehicle.wheelbase_m
-    y0, yp0, ypp0 = yx_start(start, wheelbase_m=L)
-    _, xd0, xdd0 = xt_start(start, wheelbase_m=L)
-    v_end = xd0 if end_speed_mps is None else end_speed_mps
-    x_end = max(duration_s * (xd0 + v_end) / 2.0, 1.0)
-    a = quintic.solve(p0=y0, v0=yp0, a0=ypp0, p1=y_ramp_m, v1=0.0, a1=0.0, T=x_end)
-    b = quintic.solve(p0=0.0, v0=xd0, a0=xdd0, p1=x_end, v1=v_end, a1=0.0, T=duration_s)
-    return QuinticTrajectory(x0_m=start.x_m, t0_s=t_now_s, a=a, b=b, x_end_m=x_end, t_end_s=duration_s,
-                             v_end_mps=v_end, wheelbase_m=L)
-
-
 def remainder_is_safe(trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour],
-                      planner: PlannerConfig, vehicle: VehicleConfig) -> bool:
+                      planner: PlannerConfig, vehicle: VehicleConfig, grid: ClusterGrid) -> bool:
     """True when the rest of ``trajectory`` after ``t_from_s`` keeps the collision rule.
 
     The obstacles' states are taken as "now" = ``t_from_s`` into the trajectory and
     predicted as in the planner; the remainder is sampled at ``risk_samples`` times
     up to T, then ``post_samples`` times over ``post_horizon_s`` at v_end on the end
-    lane. Only traffic is checked: the kinematics of an accepted plan do not change.
+    lane (the sample times of ``grid``, the planner's). Only traffic is checked: the kinematics of an accepted plan do not change.
     """
     if not obstacles:
         return True
     T = trajectory.t_end_s
-    grid = ClusterGrid.from_config(planner)
     t = np.concatenate([t_from_s + (T - t_from_s) * grid.s if t_from_s < T else np.zeros(0),
                         max(T, t_from_s) + grid.post_tau_s])
     x, y, v = trajectory.motion(t)

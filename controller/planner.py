@@ -61,13 +61,13 @@ from numpy.typing import DTypeLike, NDArray
 from . import quintic
 from .config import PlannerConfig, VehicleConfig
 from .plan import (REASONS, x_limit_fails, RISK_MIN_DISTANCE, CandidateTable, ClusterGrid, Plan, QuinticTrajectory,
-                   abort_trajectory, gap_conflict, remainder_is_safe, risk_term)
+                   gap_conflict, remainder_is_safe, risk_term)
 from .prediction import predict
 from .state import Neighbour, VehicleState
 from .vehicle import Limits, xt_start, yx_start
 
 __all__ = ["ArrowClusterPlanner", "CandidateTable", "ClusterGrid", "Plan", "QuinticTrajectory", "REASONS",
-           "RISK_MIN_DISTANCE", "abort_trajectory", "gap_conflict", "remainder_is_safe", "risk_term"]
+           "RISK_MIN_DISTANCE", "gap_conflict", "remainder_is_safe", "risk_term"]
 
 _MOTION = ("speed", "accel", "curvature", "lat_accel")  # rows of the motion buffer, in REASONS order
 
@@ -280,7 +280,7 @@ class ArrowClusterPlanner:
         """Whether the rest of an accepted plan still keeps the collision rule (see
         :func:`controller.plan.remainder_is_safe`); the loop replans when it does not."""
         return remainder_is_safe(trajectory, t_from_s=t_from_s, obstacles=obstacles, planner=self.cfg,
-                                 vehicle=self.vehicle)
+                                 vehicle=self.vehicle, grid=self.grid)
 
     def _motion(self) -> tuple[NDArray, NDArray]:
         """Speed, tangential accel, curvature and lateral accel at the samples; max/min over them.

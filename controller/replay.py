@@ -42,11 +42,6 @@ DEFAULT_SIZE = "1600x500"
 REPLAY_RECORD = "replay.json"  # written into --out; also marks the directory as a replay's
 
 
-def _gui_settings() -> Path | None:
-    path = Path(__file__).resolve().parent.parent / "sumo_net" / "gui-settings.xml"
-    return path if path.is_file() else None
-
-
 # -- the recording ---------------------------------------------------------------------
 def _read_json(path: Path) -> dict[str, Any]:
     try:
@@ -172,7 +167,7 @@ def _replay_fcd(rec: RecordedRun, dest: Path, a: argparse.Namespace, overlay: Gu
     dest.mkdir(parents=True)
     _write_record(dest, rec, "fcd")  # marks it as a replay's at once: an interrupted one can be redone
     play_fcd(sc, steps, dest, backend=a.backend or "libsumo", delay_ms=a.delay, overlay=overlay,
-             gui_settings=_gui_settings(), label_at=recorded_labels(rec.steps, sc.run.step_s))
+             label_at=recorded_labels(rec.steps, sc.run.step_s))
     played = load_fcd(dest / "fcd.xml")
     step_s = sc.run.step_s
 

@@ -11,7 +11,7 @@ from scipy.integrate import quad
 
 from controller import quintic
 from controller.config import PlannerConfig, VehicleConfig
-from controller.planner import REASONS, ArrowClusterPlanner, QuinticTrajectory, abort_trajectory
+from controller.planner import REASONS, ArrowClusterPlanner, QuinticTrajectory
 from controller.planner_reference import plan_reference
 from controller.state import Neighbour, VehicleState
 
@@ -197,14 +197,17 @@ def test_stopped_vehicle_in_the_target_lane_blocks_every_candidate():
     assert not plan.ok
     assert plan.reasons["collision"] > 0 and plan.reasons["ok"] == 0
     assert sum(plan.reasons.values()) == 400
-    # the loop then heads back to the ramp-lane centre
-    back = abort_trajectory(MIDWAY, y_ramp_m=-3.5, vehicle=VEH, duration_s=3.0, t_now_s=12.0)
-    s0, s_end = back.sample(0.0), back.sample(3.0)
+    # the loop then heads back to the ramp-lane centre with the same planner
+    back = ArrowClusterPlanner(PlannerConfig(), VEH).plan(MIDWAY, **_kwargs(y_target_m=-3.5,
+                                                                    x_limit_m=math.inf, t_now_s=12.0))
+    assert back.ok
+    tr = back.trajectory
+    s0, s_end = tr.sample(0.0), tr.sample(tr.t_end_s)
     assert (s0.x_m, s0.y_m, s0.heading_rad, s0.speed_mps) == pytest.approx(
         (MIDWAY.x_m, MIDWAY.y_m, MIDWAY.heading_rad, MIDWAY.speed_mps), abs=1e-9)
     assert s0.steer_rad == pytest.approx(MIDWAY.steer_rad, abs=1e-9)
     assert (s_end.y_m, s_end.heading_rad) == pytest.approx((-3.5, 0.0), abs=1e-9)
-    assert s_end.speed_mps == pytest.approx(MIDWAY.speed_mps * math.cos(MIDWAY.heading_rad), abs=1e-9)
+    assert s_end.speed_mps == pytest.approx(tr.v_end_mps, abs=1e-9)
 
 
 def test_trajectory_sample_starts_at_the_state_and_holds_v_comfort_after_t():
@@ -334,8 +337,7 @@ def test_vectorised_motion_matches_sample_and_the_plan_summary():
     for i, ti in enumerate(t):
         s = tr.sample(ti)
         assert (x[i], y[i], v[i]) == pytest.approx((s.x_m, s.y_m, s.speed_mps), abs=1e-9)
-    assert tr.duration_s == tr.t_end_s
-    assert plan.best_loss == pytest.approx(plan.candidates.U_total[plan.chosen])
+    assert plan.losses["U_total"] == pytest.approx(plan.candidates.U_total[plan.chosen])
     frame = plan.candidate_paths_frame(num_points=12)
     assert len(frame) == plan.candidates.m.size * 12
     chosen = frame[frame.chosen]

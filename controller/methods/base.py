@@ -75,13 +75,20 @@ class Method(ABC):
         if gap_leader is not None:
             a_gap = self._idm_behind(state, gap_leader, desired_speed_mps)
             a = min(a, max(a_gap, -self.sc.idm.comfort_decel_mps2))
+        x, speed, a_eff = self.advance(state, accel_mps2=a, stop_at_x_m=stop_at_x_m)
+        return VehicleState(x_m=x, y_m=y_m, heading_rad=0.0, speed_mps=speed, accel_mps2=a_eff, steer_rad=0.0)
+
+    def advance(self, state: VehicleState, *, accel_mps2: float,
+                stop_at_x_m: float | None = None) -> tuple[float, float, float]:
+        """One longitudinal step (x, v, effective a) with the vehicle's limits and, when the
+        lane ends at ``stop_at_x_m``, the ramp-end cap of :meth:`stop_cap_accel`."""
+        a = accel_mps2
         if stop_at_x_m is not None:
             a = min(a, self.stop_cap_accel(state, stop_at_x_m=stop_at_x_m))
         v = self.sc.vehicle
         a = min(max(a, -v.max_decel_mps2), v.max_accel_mps2)
-        x, speed, a_eff = integrate_longitudinal(x_m=state.x_m, speed_mps=state.speed_mps, accel_mps2=a,
-                                                 dt_s=self.dt, max_speed_mps=v.max_speed_mps)
-        return VehicleState(x_m=x, y_m=y_m, heading_rad=0.0, speed_mps=speed, accel_mps2=a_eff, steer_rad=0.0)
+        return integrate_longitudinal(x_m=state.x_m, speed_mps=state.speed_mps, accel_mps2=a,
+                                      dt_s=self.dt, max_speed_mps=v.max_speed_mps)
 
     def stop_cap_accel(self, state: VehicleState, *, stop_at_x_m: float) -> float:
         """Largest acceleration that still lets the AV stop ``idm.ramp_end_stop_margin_m``

@@ -24,12 +24,10 @@ import dataclasses
 import math
 from typing import Any
 
-import numpy as np
 
 from .. import quintic
 from ..config import Scenario
 from ..decision import Unsatisfaction
-from ..idm import integrate_longitudinal
 from ..plan import Plan
 from ..planner import ArrowClusterPlanner
 from ..safety import footprint
@@ -53,10 +51,7 @@ class ProposedMethod(Method):
         self.state: VehicleState | None = None
         self.plan: Plan | None = None
         self.plan_t0_s = 0.0
-        self.first_plan: Plan | None = None
-        self.first_plan_state: VehicleState | None = None
-        self.n_replans = 0
-        self.n_aborts = 0
+        self.first_plan: Plan | None = None  # its candidates are stored for Figs 2-3
         self._steps_since_check = 0
         self._replan_every = max(1, round(sc.planner.replan_period_s / self.dt))
 
@@ -88,13 +83,15 @@ class ProposedMethod(Method):
             self.log(t, "plan", self._plan_detail())
 
         if self.phase in ("lane_change", "abort") and self.plan is not None:
-            nxt = self.plan.trajectory.sample(t + self.dt - self.plan_t0_s)
-            if self.phase == "lane_change" and t + self.dt - self.plan_t0_s >= self.plan.trajectory.t_end_s - 1e-9:
-                self.phase = "main"
-                self.unsat.reset()
-                self.log(t + self.dt, "merge", f"x={nxt.x_m:.2f}")
-            elif self.phase == "abort" and t + self.dt - self.plan_t0_s >= self.plan.trajectory.t_end_s - 1e-9:
-                self.phase, self.plan = "ramp", None
+            t_next = t + self.dt - self.plan_t0_s
+            nxt = self.plan.trajectory.sample(t_next)
+            if t_next >= self.plan.trajectory.t_end_s - 1e-9:  # the quintic is done
+                if self.phase == "lane_change":
+                    self.phase = "main"
+                    self.unsat.reset()
+                    self.log(t + self.dt, "merge", f"x={nxt.x_m:.2f}")
+                else:
+                    self.phase, self.plan = "ramp", None
         elif self.phase == "commit":
             nxt = self._commit_step(snap)
         elif self.phase == "abort":  # no safe way back either: keep the lane, brake per IDM
@@ -145,8 +142,8 @@ class ProposedMethod(Method):
         side = 1.0 if y_target_m >= self.state.y_m else -1.0
         clear = line + side * 0.5 * self.sc.vehicle.width_m
         return planner.plan(self.state, y_target_m=y_target_m, x_limit_m=x_limit_m, obstacles=snap.neighbours,
-                                 desired_speed_mps=self.sc.av.desired_speed_mps, t_now_s=snap.t_rel_s,
-                                 v_end_mps=v_end, clear_y_m=clear if side > 0 else None)
+                            desired_speed_mps=self.sc.av.desired_speed_mps, t_now_s=snap.t_rel_s,
+                            v_end_mps=v_end, clear_y_m=clear if side > 0 else None)
 
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
         # the clear rule holds the front bumper's corner line; the turned body's front corner
@@ -157,7 +154,7 @@ class ProposedMethod(Method):
         self.plan, self.plan_t0_s = plan, snap.t_rel_s
         self._steps_since_check = 0
         if self.first_plan is None:
-            self.first_plan, self.first_plan_state = plan, self.state
+            self.first_plan = plan
         return True
 
     def _check_plan(self, snap: Snapshot) -> None:
@@ -174,7 +171,6 @@ class ProposedMethod(Method):
             return
         t = snap.t_rel_s
         if self._try_plan(snap, self.sc.road.main_lane_y_m):
-            self.n_replans += 1
             self.log(t, "replan", self._plan_detail())
             return
         back = self._back_plan(snap)
@@ -182,7 +178,6 @@ class ProposedMethod(Method):
             self.phase = "commit"  # half in the main lane: stopping there or turning back is worse
             self.log(t, "commit", "no safe plan, body in the main lane: keep the path, brake for what is ahead")
             return
-        self.n_aborts += 1
         self.phase = "abort"
         self.plan = back if back.ok else None
         self.plan_t0_s = t
@@ -233,15 +228,10 @@ class ProposedMethod(Method):
 
     def _brake_along(self, leader: Neighbour | None, *, stop_at_x_m: float | None = None) -> tuple[float, float]:
         """One IDM step (x, longitudinal speed) behind ``leader``, up to the hard-braking limit."""
-        st, veh = self.state, self.sc.vehicle
-        v_x = st.speed_mps * math.cos(st.heading_rad)
-        along = VehicleState(x_m=st.x_m, y_m=st.y_m, heading_rad=0.0, speed_mps=v_x)
+        st = self.state
+        along = VehicleState(x_m=st.x_m, y_m=st.y_m, heading_rad=0.0, speed_mps=st.speed_mps * math.cos(st.heading_rad))
         a = self._idm_behind(along, leader, self.sc.av.desired_speed_mps)
-        if stop_at_x_m is not None:
-            a = min(a, self.stop_cap_accel(along, stop_at_x_m=stop_at_x_m))
-        a = min(max(a, -veh.max_decel_mps2), veh.max_accel_mps2)
-        x, v_x, _ = integrate_longitudinal(x_m=st.x_m, speed_mps=v_x, accel_mps2=a, dt_s=self.dt,
-                                           max_speed_mps=veh.max_speed_mps)
+        x, v_x, _ = self.advance(along, accel_mps2=a, stop_at_x_m=stop_at_x_m)
         return x, v_x
 
     def _keep_lane_step(self, snap: Snapshot) -> VehicleState:
@@ -278,18 +268,7 @@ class ProposedMethod(Method):
         """The first plan's candidate table (Figs 2-3) and its sampled candidate paths."""
         if self.first_plan is None:
             return {}
-        import pandas as pd
-
         plan = self.first_plan
         table = plan.candidates.to_frame()
         table["chosen"] = table.index == plan.chosen
-        xs, ys = plan.candidate_paths(num_points=40)
-        mm, nn, k = xs.shape
-        m_idx, n_idx = np.meshgrid(np.arange(mm), np.arange(nn), indexing="ij")
-        paths = pd.DataFrame({
-            "m": np.repeat(m_idx.ravel(), k), "n": np.repeat(n_idx.ravel(), k),
-            "x_m": xs.ravel(), "y_m": ys.ravel(),
-            "feasible": np.repeat(plan.candidates.feasible, k),
-            "chosen": np.repeat(table["chosen"].to_numpy(), k),
-        })
-        return {"candidates": table, "candidate_paths": paths}
+        return {"candidates": table, "candidate_paths": plan.candidate_paths_frame(num_points=40)}
