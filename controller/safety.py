@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .state import Neighbour, VehicleState
+from .state import Neighbour, VehicleState, body_centre
 
 _LATERAL_EPS_MPS = 0.05  # lateral speeds below this are lane keeping (heading noise)
 
@@ -60,7 +60,7 @@ def footprint(state: VehicleState, *, length_m: float, width_m: float) -> tuple[
     """(centre x, centre y, half extent in x, half extent in y) of the body's road-aligned
     bounding box: the rotated rectangle behind the front bumper fits inside it."""
     c, s = abs(math.cos(state.heading_rad)), abs(math.sin(state.heading_rad))
-    cx, cy = _centre(state, length_m)
+    cx, cy = body_centre(state, length_m=length_m)
     return cx, cy, 0.5 * (length_m * c + width_m * s), 0.5 * (length_m * s + width_m * c)
 
 
@@ -110,11 +110,6 @@ def ttc_2d(av: VehicleState, other: Neighbour, *, av_length_m: float, av_width_m
         if lo < hi:
             return lo
     return math.inf
-
-
-def _centre(state: VehicleState, length_m: float) -> tuple[float, float]:
-    return (state.x_m - 0.5 * length_m * math.cos(state.heading_rad),
-            state.y_m - 0.5 * length_m * math.sin(state.heading_rad))
 
 
 # -- who caused a contact ----------------------------------------------------------------
@@ -188,8 +183,8 @@ class ContactJudge:
     def _kind(self, t_rel_s: float, av: VehicleState, other: Neighbour, other_cx_m: float, pair: _Pair,
               av_in_mps: float) -> str:
         if not pair.lateral:  # the sides met this step: whoever moved sideways more
-            av_cy = _centre(av, self.length_m)[1]
+            av_cy = body_centre(av, length_m=self.length_m)[1]
             return "av_sideswipe" if av_in_mps >= _toward(other.state, av_cy) else "sideswiped_by_other"
-        if other_cx_m > _centre(av, self.length_m)[0]:
+        if other_cx_m > body_centre(av, length_m=self.length_m)[0]:
             return "av_rear_end"
         return "av_cut_in" if t_rel_s - pair.av_toward_s <= self.window_s + 1e-9 else "rear_ended_by_other"

@@ -24,6 +24,12 @@ class VehicleState:
     steer_rad: float = 0.0
 
 
+def body_centre(state: VehicleState, *, length_m: float) -> tuple[float, float]:
+    """Geometric centre (x, y) of a body of ``length_m`` behind the front bumper at ``state``."""
+    half = 0.5 * length_m
+    return state.x_m - half * math.cos(state.heading_rad), state.y_m - half * math.sin(state.heading_rad)
+
+
 @dataclass(frozen=True, slots=True)
 class Neighbour:
     """A surrounding vehicle as SUMO reports it."""
@@ -36,9 +42,7 @@ class Neighbour:
 
     def centre_xy(self) -> tuple[float, float]:
         """Geometric centre of the body, from the front bumper and heading."""
-        h = self.state.heading_rad
-        half = 0.5 * self.length_m
-        return self.state.x_m - half * math.cos(h), self.state.y_m - half * math.sin(h)
+        return body_centre(self.state, length_m=self.length_m)
 
 
 @dataclass(frozen=True, slots=True)

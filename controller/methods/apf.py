@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 from ..config import Scenario
-from ..state import Command, Snapshot, VehicleState
+from ..state import Command, Snapshot, VehicleState, body_centre
 from ..vehicle import step as bicycle_step
 from .base import Method
 
@@ -43,7 +43,7 @@ class APFMethod(Method):
         fx = p.k_speed * (self.sc.av.desired_speed_mps - st.speed_mps)
         fy = -p.k_lane * (st.y_m - road.main_lane_y_m)
         half = 0.5 * self.sc.vehicle.length_m
-        cx, cy = st.x_m - half * math.cos(st.heading_rad), st.y_m - half * math.sin(st.heading_rad)
+        cx, cy = body_centre(st, length_m=self.sc.vehicle.length_m)
         sources = [n.centre_xy() for n in snap.neighbours]
         if st.y_m < 0.5 * (road.main_lane_y_m + road.ramp_lane_y_m):  # the ramp end repels too
             sources.append((road.ramp_length_m + half, road.ramp_lane_y_m))
