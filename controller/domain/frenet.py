@@ -87,7 +87,7 @@ class ReferenceLine:
         if self._straight[i]:
             nx, ny = float(self._n[i, 0]), float(self._n[i, 1])
         else:
-            u = along / float(self._len[i])
+            u = min(max(along / float(self._len[i]), 0.0), 1.0)  # beyond an end: that end's normal
             nx, ny = ((1.0 - u) * self._n[i] + u * self._n[i + 1]).tolist()
         return x0 + along * tx + d_m * nx, y0 + along * ty + d_m * ny, heading_rad + float(self._theta[i])
 
@@ -133,6 +133,11 @@ class ReferenceLine:
             c1 = (rx * b[1] - ry * b[0]) - (ex * a[1] - ey * a[0])
             c0 = rx * a[1] - ry * a[0]
             u = _root_nearest_unit(float(c2), float(c1), float(c0))
+            if u < 0.0 and i == 0 or u > 1.0 and i == len(self._len) - 1:
+                # beyond an end the line goes on straight, with that end's (perpendicular) normal
+                end = self._n[0] if i == 0 else self._n[-1]
+                along = rx * tx + ry * ty
+                return float(self._s[i]) + along, float(rx * end[0] + ry * end[1])
             nx, ny = (a + u * b).tolist()
             px, py = rx - u * ex, ry - u * ey
             d = (px * nx + py * ny) / (nx * nx + ny * ny)
