@@ -45,6 +45,10 @@ class RoadConfig:
     otherwise is refused, naming both numbers (None: whatever the net has)."""
 
     net_file: str = "../sumo_net/ramp.net.xml"  # relative to the scenario file
+    # the merge, by SUMO lane id: the lane that ends and the lane beside it that it merges
+    # into (None: found in the net, which must then have exactly one; docs/nets.md)
+    ramp_lane: str | None = None
+    main_lane: str | None = None
     ramp_length_m: float | None = _f(None, 10.0, 10000.0)
     main_length_m: float | None = _f(None, 10.0, 10000.0)
     lane_width_m: float | None = _f(None, 2.0, 6.0)

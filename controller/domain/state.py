@@ -1,8 +1,10 @@
 """Plain state types shared by the loop, the methods and the planner.
 
-Coordinates are the road frame of ``sumo_net/``: x along the road (m, 0 at the
-start of both lanes), y lateral (m, main-lane centre at 0, ramp-lane centre at
--3.5), heading in radians from +x, counter-clockwise positive. Positions are the
+Coordinates are lane coordinates (controller/domain/frenet.py, controller/domain/road.py):
+x is the station along the target lane's centre line (m, 0 where it starts), y the offset
+across it (m, main-lane centre at 0, positive to the left; the paper's ramp-lane centre at
+-3.5), heading in radians from the lane's direction, counter-clockwise positive. On the
+paper's straight net they are SUMO's x and y. Positions are the
 centre of the FRONT BUMPER, SUMO's convention, everywhere.
 """
 
@@ -14,10 +16,11 @@ from enum import IntEnum, StrEnum
 
 
 class Lane(IntEnum):
-    """The two lanes of the merge, by their index on SUMO's two-lane edge."""
+    """The two lanes of the merge (and any other lane of the net)."""
 
-    RAMP = 0
-    MAIN = 1
+    RAMP = 0  # the lane that ends
+    MAIN = 1  # the target lane it merges into
+    OTHER = 2  # any other lane (the main road's other lanes, other roads)
 
 
 class Phase(StrEnum):

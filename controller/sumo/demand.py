@@ -12,11 +12,13 @@ from xml.sax.saxutils import quoteattr
 
 from controller.config import Scenario
 from controller.domain.road import RoadGeometry
+from controller.domain.state import Lane
 
 HUMAN_TYPE = "human"
 AV_TYPE = "av"  # externally driven: SUMO's strategic lane changing off (docs/sumo-notes.md)
 AV_SUMO_TYPE = "av_sumo"  # the `sumo` methods: SUMO's car following and LC2013 drive it
-ROUTE_ID = "ramp_route"
+ROUTE_ID = "ramp_route"  # the main lane's route (every vehicle's when the ramp is a lane of its first edge)
+RAMP_ROUTE_ID = "ramp_lane_route"  # the ramp's, where it begins on an edge of its own
 RAMP_FLOW = "ramp"
 MAIN_FLOW = "main"
 
@@ -40,7 +42,14 @@ def _vtype(vid: str, sc: Scenario, *, extra: dict[str, str]) -> str:
     return f"    <vType {body}/>"
 
 
-def _flow(fid: str, lane: int, veh_per_h: float, sc: Scenario, end_s: float) -> str:
+def route_ids(road: RoadGeometry) -> dict[Lane, tuple[str, tuple[str, ...]]]:
+    """Each lane's route: (id, edges from its start to the road end); one route when they are the same."""
+    main = (ROUTE_ID, road.main_route)
+    ramp = main if road.ramp_route == road.main_route else (RAMP_ROUTE_ID, road.ramp_route)
+    return {Lane.MAIN: main, Lane.RAMP: ramp}
+
+
+def _flow(fid: str, route: str, lane: int, veh_per_h: float, sc: Scenario, end_s: float) -> str:
     if veh_per_h <= 0:
         return f"    <!-- flow {fid}: 0 veh/h -->"
     if sc.demand.arrivals == "poisson":
@@ -48,7 +57,7 @@ def _flow(fid: str, lane: int, veh_per_h: float, sc: Scenario, end_s: float) -> 
     else:
         rate = f'vehsPerHour="{veh_per_h:.10g}"'
     return (
-        f'    <flow id="{fid}" type="{HUMAN_TYPE}" route="{ROUTE_ID}" begin="0" end="{end_s:g}" '
+        f'    <flow id="{fid}" type="{HUMAN_TYPE}" route="{route}" begin="0" end="{end_s:g}" '
         f'{rate} departLane="{lane}" departPos="base" departSpeed="max"/>'
     )
 
@@ -73,6 +82,7 @@ def routes_xml(sc: Scenario, road: RoadGeometry, *, av_lane_change_s: float | No
     # its speed is the controller's, not SUMO's.
     av_factor = f"{sc.vehicle.max_speed_mps / sc.road.speed_limit_mps:.6g}"
     sumo_factor = f"{sc.av.desired_speed_mps / sc.road.speed_limit_mps:.6g}"
+    routes = route_ids(road)
     instant = {} if av_lane_change_s is None else {"maxSpeedLat": f"{instant_speed_lat_mps(sc, road):g}"}
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
@@ -92,9 +102,9 @@ def routes_xml(sc: Scenario, road: RoadGeometry, *, av_lane_change_s: float | No
         ),
         _vtype(AV_TYPE, sc, extra={"sigma": "0", "speedFactor": av_factor, "lcStrategic": "-1", "color": "1,0,0"}),
         _vtype(AV_SUMO_TYPE, sc, extra={"sigma": "0", "speedFactor": sumo_factor, "color": "1,0,0"}),
-        f'    <route id="{ROUTE_ID}" edges="{" ".join(road.route_edges)}"/>',
-        _flow(RAMP_FLOW, road.ramp.pieces[0].index, d.ramp_veh_per_h, sc, end_s),
-        _flow(MAIN_FLOW, road.main.pieces[0].index, d.main_veh_per_h, sc, end_s),
+        *(f'    <route id="{rid}" edges="{" ".join(edges)}"/>' for rid, edges in dict(routes.values()).items()),
+        _flow(RAMP_FLOW, routes[Lane.RAMP][0], road.ramp.pieces[0].index, d.ramp_veh_per_h, sc, end_s),
+        _flow(MAIN_FLOW, routes[Lane.MAIN][0], road.main.pieces[0].index, d.main_veh_per_h, sc, end_s),
         "</routes>",
         "",
     ]

@@ -2,27 +2,42 @@
 
 :func:`read_road` turns a net into a :class:`~controller.domain.road.RoadGeometry` or
 refuses it with one line naming the net and why; :func:`road_for` also checks the
-scenario's optional ``road.*`` geometry keys against it. Only nets whose lanes are
-straight along +x at constant y can be represented for now: two lateral positions, the
-ramp lane on the right ending before the main lane, both starting at x = 0.
+scenario's optional ``road.*`` geometry keys against it.
+
+The merge is found in the net: the ramp lane is a lane that ends beside a lane that goes
+on (a lane drop, or the acceleration lane netconvert builds where a one-lane ramp and a
+main road meet an edge with one lane more), and that lane beside it is the target. The
+scenario may name them instead (``road.ramp_lane``, ``road.main_lane``: SUMO lane ids),
+and must when the net has more than one such place. From there both lanes are followed
+upstream to where they begin and the target lane downstream to the road end, through
+junction-internal lanes; the target lane's centre line is the reference line of the lane
+coordinates (docs/nets.md).
 """
 
 from __future__ import annotations
 
+import math
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 from controller.config import Scenario
+from controller.domain.frenet import ReferenceLine
 from controller.domain.road import LaneGeometry, LanePiece, RoadGeometry
 from controller.errors import InputError
 
-TOL_M = 1e-6  # "the same coordinate" in a net (netconvert writes 2 decimals)
+BESIDE_TOL_M = 0.05  # a ramp piece is beside the main lane when its offset varies by less
+GAP_TOL_M = 0.1  # consecutive lanes of the main lane meet within this (netconvert writes 2 decimals)
 CHECK_TOL_M = 1e-3  # a scenario value within this of the net's agrees with it
+MAX_CHAIN = 1000  # lanes followed at most (a loop in the net)
 
 
-def read_road(net_file: Path) -> RoadGeometry:
-    """The geometry of ``net_file`` (cached per file version)."""
+class _Refused(Exception):
+    """Why the net cannot be the road (turned into an InputError naming the net)."""
+
+
+def read_road(net_file: Path, *, ramp_lane: str | None = None, main_lane: str | None = None) -> RoadGeometry:
+    """The geometry of ``net_file`` (cached per file version and named lanes)."""
     try:
         path = Path(net_file).resolve()
         st = path.stat()
@@ -30,104 +45,263 @@ def read_road(net_file: Path) -> RoadGeometry:
         raise InputError(
             f"road.net_file: {str(net_file)!r}: cannot read it ({getattr(exc, 'strerror', None) or exc})"
         ) from None
-    return _read(str(path), st.st_mtime_ns, st.st_size)
+    return _read(str(path), st.st_mtime_ns, st.st_size, ramp_lane, main_lane)
 
 
 @cache
-def _read(path: str, mtime_ns: int, size: int) -> RoadGeometry:
+def _read(path: str, mtime_ns: int, size: int, ramp_lane: str | None, main_lane: str | None) -> RoadGeometry:
     import sumolib
 
     try:
-        net = sumolib.net.readNet(path)
+        net = sumolib.net.readNet(path, withInternal=True)
     except Exception as exc:  # sumolib raises what its XML handler meets: SAX errors, KeyError, ValueError
         raise InputError(f"road.net_file: {path}: not a readable SUMO net ({type(exc).__name__}: {exc})") from None
-    pieces: list[tuple[float, LanePiece, float]] = []  # (y, piece, width)
-    for edge in net.getEdges():
-        for lane in edge.getLanes():
-            pieces.append((_straight_y(path, lane), _piece(lane), float(lane.getWidth())))
-    if not pieces:
-        raise InputError(f"road.net_file: {path}: the net has no lanes")
-    ys = sorted({round(y / TOL_M) * TOL_M for y, _, _ in pieces})
-    if len(ys) != 2:
-        listed = ", ".join(f"{y:g}" for y in ys)
-        raise InputError(
-            f"road.net_file: {path}: lanes at {len(ys)} lateral positions (y = {listed} m); "
-            f"the road needs two, the ramp lane and the main lane"
+    try:
+        return _road(path, net, ramp_lane, main_lane)
+    except _Refused as why:
+        raise InputError(f"road.net_file: {path}: {why}") from None
+
+
+def _road(path: str, net: Any, ramp_id: str | None, main_id: str | None) -> RoadGeometry:
+    ramp_end, main_at = _merge(net, ramp_id, main_id)
+    main_lanes = [*_upstream(net, main_at)[:-1], *_downstream(net, main_at)]
+    ramp_lanes = _upstream(net, ramp_end)
+    frame = ReferenceLine(_joined(main_lanes))
+    main = LaneGeometry(centre_y_m=0.0, width_m=_width(main_lanes, "main"), pieces=_beside(frame, main_lanes))
+    ramp = _ramp(frame, ramp_lanes)
+    gap = main.centre_y_m - ramp.centre_y_m
+    if gap <= 0.0:
+        raise _Refused(
+            f"the ramp lane {ramp_end.getID()} lies left of {main_at.getID()} (offset {-gap:g} m), against their "
+            f"lane order; the ramp must be on the right"
         )
-    lanes = [_lane(path, [(y, p, w) for y, p, w in pieces if abs(y - centre) <= TOL_M]) for centre in ys]
-    ramp, main = sorted(lanes, key=lambda lane: lane.end_x_m)
-    _check_layout(path, net, ramp, main)
-    return RoadGeometry(net_file=path, ramp=ramp, main=main)
-
-
-def _straight_y(path: str, lane: Any) -> float:
-    shape = [(float(x), float(y)) for x, y, *_ in lane.getShape()]
-    if len(shape) < 2:
-        raise InputError(f"road.net_file: {path}: lane {lane.getID()} has no centre line ({len(shape)} points)")
-    xs, ys = [p[0] for p in shape], [p[1] for p in shape]
-    straight = max(ys) - min(ys) <= TOL_M and all(b > a for a, b in zip(xs, xs[1:]))
-    if not straight:
-        (x0, y0), (x1, y1) = shape[0], shape[-1]
-        raise InputError(
-            f"road.net_file: {path}: lane {lane.getID()} is not straight along +x "
-            f"(its centre line runs from ({x0:g}, {y0:g}) to ({x1:g}, {y1:g}) m); only straight roads along x "
-            f"are supported so far"
+    if abs(abs(gap) - 0.5 * (ramp.width_m + main.width_m)) > 10 * BESIDE_TOL_M:
+        raise _Refused(
+            f"the ramp lane {ramp_end.getID()} is {abs(gap):g} m from the centre of {main_at.getID()}, so the lanes "
+            f"are not side by side"
         )
-    return ys[0]
-
-
-def _piece(lane: Any) -> LanePiece:
-    shape = lane.getShape()
-    edge = lane.getEdge()
-    return LanePiece(
-        lane_id=lane.getID(),
-        edge_id=edge.getID(),
-        index=int(lane.getIndex()),
-        start_x_m=float(shape[0][0]),
-        end_x_m=float(shape[-1][0]),
+    if ramp.end_x_m >= main.end_x_m:
+        raise _Refused(f"the ramp lane {ramp_end.getID()} ends where the main lane does; it must end before it")
+    return RoadGeometry(
+        net_file=path,
+        ramp=ramp,
+        main=main,
+        frame=frame,
+        main_route=_edges(main_lanes),
+        ramp_route=_edges([*ramp_lanes, *(lane for lane in main_lanes if _is_after(lane, main_at, main_lanes))]),
     )
 
 
-def _lane(path: str, members: list[tuple[float, LanePiece, float]]) -> LaneGeometry:
-    members = sorted(members, key=lambda m: m[1].start_x_m)
-    y, first, width = members[0]
-    if abs(first.start_x_m) > TOL_M:
-        raise InputError(
-            f"road.net_file: {path}: lane {first.lane_id} starts at x={first.start_x_m:g} m; "
-            f"the road must start at x = 0"
+def _merge(net: Any, ramp_id: str | None, main_id: str | None) -> tuple[Any, Any]:
+    """(the ramp lane that ends, the main lane beside it there)."""
+    if ramp_id is not None:
+        ramp = _lane_named(net, ramp_id, "road.ramp_lane")
+        main = _lane_named(net, main_id, "road.main_lane") if main_id is not None else _left_of(ramp)
+        if main is None:
+            raise _Refused(f"road.ramp_lane {ramp_id}: no lane to its left on {ramp.getEdge().getID()}")
+        if main.getEdge() is not ramp.getEdge():
+            raise _Refused(f"road.main_lane {main.getID()} is not on the edge of road.ramp_lane {ramp_id}")
+        if _ends_beside(ramp, main) is False:
+            raise _Refused(f"road.ramp_lane {ramp_id} does not end: it continues onto a lane of its own")
+        return ramp, main
+    found = [
+        (lane, left)
+        for edge in net.getEdges(withInternal=False)
+        for lane in edge.getLanes()
+        if (left := _left_of(lane)) is not None and _ends_beside(lane, left)
+    ]
+    if main_id is not None:
+        found = [(r, m) for r, m in found if m.getID() == main_id]
+    if len(found) != 1:
+        listed = ", ".join(f"{r.getID()} beside {m.getID()}" for r, m in found) or "none"
+        raise _Refused(
+            f"the merge must be one lane that ends beside a lane that goes on (a lane drop or an acceleration "
+            f"lane); found {len(found)} ({listed}); name it with road.ramp_lane"
         )
-    for (_, a, _), (_, b, _) in zip(members, members[1:]):
-        if abs(b.start_x_m - a.end_x_m) > TOL_M:
-            raise InputError(
-                f"road.net_file: {path}: lane {b.lane_id} starts at x={b.start_x_m:g} m, but {a.lane_id} before it "
-                f"ends at x={a.end_x_m:g} m; each lane must run without gaps or overlaps"
+    return found[0]
+
+
+def _lane_named(net: Any, lane_id: str, key: str) -> Any:
+    try:
+        lane = net.getLane(lane_id)
+    except KeyError:
+        lane = None
+    if lane is None or _internal(lane):
+        raise _Refused(f"{key}: no (non-internal) lane {lane_id!r} in the net")
+    return lane
+
+
+def _left_of(lane: Any) -> Any | None:
+    lanes = lane.getEdge().getLanes()
+    i = lanes.index(lane)
+    return lanes[i + 1] if i + 1 < len(lanes) else None
+
+
+def _to_lanes(lane: Any) -> set[str]:
+    return {c.getToLane().getID() for c in lane.getOutgoing()}
+
+
+def _ends_beside(lane: Any, left: Any) -> bool:
+    """The lane has nowhere to go that the lane to its left does not (it ends or merges into
+    that lane's continuation), and the lane to its left does go on."""
+    mine, theirs = _to_lanes(lane), _to_lanes(left)
+    return bool(theirs) and mine <= theirs
+
+
+def _internal(lane: Any) -> bool:
+    return bool(lane.getEdge().getFunction() == "internal")
+
+
+def _straightest(options: list[tuple[Any, Any]], heading: float) -> tuple[Any, Any]:
+    """Of (connection, lane) options, the one turning least from ``heading``."""
+
+    def turn(option: tuple[Any, Any]) -> float:
+        shape = _shape(option[1])
+        (x0, y0), (x1, y1) = shape[0], shape[1]
+        return abs(math.remainder(math.atan2(y1 - y0, x1 - x0) - heading, 2 * math.pi))
+
+    return min(options, key=turn)
+
+
+def _end_heading(lane: Any) -> float:
+    (x0, y0), (x1, y1) = _shape(lane)[-2:]
+    return math.atan2(y1 - y0, x1 - x0)
+
+
+def _via_lanes(net: Any, conn: Any) -> list[Any]:
+    """The junction-internal lanes a connection drives through, in order."""
+    out: list[Any] = []
+    via = conn.getViaLaneID()
+    while via and len(out) < MAX_CHAIN:
+        lane = net.getLane(via)
+        out.append(lane)
+        nxt = [c for c in lane.getOutgoing() if c.getToLane() is conn.getToLane() or c.getViaLaneID()]
+        via = nxt[0].getViaLaneID() if nxt else ""
+    return out
+
+
+def _downstream(net: Any, lane: Any) -> list[Any]:
+    """``lane`` and the lanes it continues onto to the road end, internal ones included."""
+    chain = [lane]
+    while len(chain) < MAX_CHAIN:
+        options = [(c, c.getToLane()) for c in chain[-1].getOutgoing()]
+        if not options:
+            return chain
+        conn, nxt = _straightest(options, _end_heading(chain[-1]))
+        if nxt in chain:
+            raise _Refused(f"the main lane runs in a loop through {nxt.getID()}")
+        chain += [*_via_lanes(net, conn), nxt]
+    raise _Refused(f"the main lane from {lane.getID()} does not end within {MAX_CHAIN} lanes")
+
+
+def _upstream(net: Any, lane: Any) -> list[Any]:
+    """The lanes leading to ``lane`` from where they begin (internal ones included), and ``lane``."""
+    chain = [lane]
+    while len(chain) < MAX_CHAIN:
+        head = chain[0]
+        options = [(c, c.getFromLane()) for c in head.getIncomingConnections() if not _internal(c.getFromLane())]
+        if not options:
+            return chain
+        (x0, y0), (x1, y1) = _shape(head)[:2]
+        heading = math.atan2(y1 - y0, x1 - x0)
+        conn, prev = min(options, key=lambda o: abs(math.remainder(_end_heading(o[1]) - heading, 2 * math.pi)))
+        if prev in chain:
+            raise _Refused(f"the lanes before {lane.getID()} run in a loop through {prev.getID()}")
+        chain = [prev, *_via_lanes(net, conn), *chain]
+    raise _Refused(f"the lanes before {lane.getID()} do not begin within {MAX_CHAIN} lanes")
+
+
+def _shape(lane: Any) -> list[tuple[float, float]]:
+    pts = [(float(x), float(y)) for x, y, *_ in lane.getShape()]
+    finite = all(math.isfinite(v) and abs(v) < 1e9 for p in pts for v in p)
+    if len(pts) < 2 or not finite or all(p == pts[0] for p in pts):
+        raise _Refused(f"lane {lane.getID()} has no usable centre line ({len(pts)} points)")
+    return pts
+
+
+def _joined(lanes: list[Any]) -> list[tuple[float, float]]:
+    """The lanes' centre lines as one polyline; each must start where the one before ends."""
+    points: list[tuple[float, float]] = []
+    for before, lane in zip([None, *lanes], lanes):
+        shape = _shape(lane)
+        if points and math.dist(points[-1], shape[0]) > GAP_TOL_M:
+            raise _Refused(
+                f"lane {lane.getID()} starts {math.dist(points[-1], shape[0]):.2f} m from the end of "
+                f"{before.getID()} before it; the main lane must run without gaps"
             )
-    widths = {w for _, _, w in members}
-    if len(widths) > 1:
-        raise InputError(f"road.net_file: {path}: the lane at y={y:g} m changes width ({sorted(widths)} m)")
-    return LaneGeometry(centre_y_m=y, width_m=width, pieces=tuple(p for _, p, _ in members))
+        points += shape
+    return points
 
 
-def _check_layout(path: str, net: Any, ramp: LaneGeometry, main: LaneGeometry) -> None:
-    def refuse(why: str) -> InputError:
-        return InputError(f"road.net_file: {path}: {why}")
+def _width(lanes: list[Any], what: str) -> float:
+    widths = {float(lane.getWidth()) for lane in lanes if not _internal(lane)}
+    if len(widths) != 1 or not all(math.isfinite(w) and w > 0 for w in widths):
+        raise _Refused(f"the {what} lane changes width ({sorted(widths)} m)")
+    return widths.pop()
 
-    if ramp.end_x_m >= main.end_x_m - TOL_M:
-        raise refuse(f"both lanes end at x={main.end_x_m:g} m; the ramp lane must end before the main lane")
-    if ramp.centre_y_m > main.centre_y_m:
-        raise refuse(
-            f"the lane that ends (y={ramp.centre_y_m:g} m) is left of the one that goes on "
-            f"(y={main.centre_y_m:g} m); the ramp must be on the right (lower y)"
+
+def _piece(lane: Any, start_m: float, end_m: float, *, beside: bool = True) -> LanePiece:
+    length = float(lane.getLength())
+    if not (math.isfinite(length) and length > 0):
+        raise _Refused(f"lane {lane.getID()} has length {length:g} m")
+    if end_m < start_m:
+        raise _Refused(f"lane {lane.getID()} runs against the main lane's direction")
+    return LanePiece(
+        lane_id=lane.getID(),
+        edge_id=lane.getEdge().getID(),
+        index=int(lane.getIndex()),
+        start_x_m=start_m,
+        end_x_m=end_m,
+        shape=ReferenceLine(_shape(lane)),
+        length_m=length,
+        internal=_internal(lane),
+        beside=beside,
+    )
+
+
+def _beside(frame: ReferenceLine, lanes: list[Any]) -> tuple[LanePiece, ...]:
+    """Pieces of lanes beside the reference line, stations where their ends project onto it."""
+    ends = [(_shape(lane)[0], _shape(lane)[-1]) for lane in lanes]
+    return tuple(_piece(lane, frame.to_lane(*a).s_m, frame.to_lane(*b).s_m) for lane, (a, b) in zip(lanes, ends))
+
+
+def _ramp(frame: ReferenceLine, lanes: list[Any]) -> LaneGeometry:
+    """The ramp lane: its last lane runs beside the main lane (at the offset of its centre
+    line), and so may the ones before it; those that do not (the approach) are counted back
+    along their own length from the first that does."""
+    offsets = [[frame.to_lane(x, y).d_m for x, y in _shape(lane)] for lane in lanes]
+    beside = [max(ds) - min(ds) <= BESIDE_TOL_M for ds in offsets]
+    last = lanes[-1]
+    if not beside[-1]:
+        raise _Refused(
+            f"the ramp lane {last.getID()} does not run beside the main lane (its offset from it varies from "
+            f"{min(offsets[-1]):g} to {max(offsets[-1]):g} m)"
         )
-    gap = main.centre_y_m - ramp.centre_y_m
-    if abs(gap - 0.5 * (ramp.width_m + main.width_m)) > CHECK_TOL_M:
-        raise refuse(f"the lane centres are {gap:g} m apart, so the lanes are not side by side")
-    if len(ramp.pieces) != 1 or ramp.pieces[0].edge_id != main.pieces[0].edge_id:
-        raise refuse("the ramp lane must be one lane of the main lane's first edge")
-    for a, b in zip(main.pieces, main.pieces[1:]):
-        to = {c.getToLane().getID() for c in net.getLane(a.lane_id).getOutgoing()}
-        if b.lane_id not in to:
-            raise refuse(f"the main lane does not continue from {a.lane_id} onto {b.lane_id} (no connection)")
+    centre = offsets[-1][0]
+    first = len(lanes) - 1
+    while first > 0 and beside[first - 1] and abs(offsets[first - 1][0] - centre) <= BESIDE_TOL_M:
+        first -= 1
+    pieces = list(_beside(frame, lanes[first:]))
+    end = pieces[0].start_x_m
+    for lane in reversed(lanes[:first]):
+        length = float(lane.getLength())
+        pieces.insert(0, _piece(lane, end - length, end, beside=False))
+        end -= length
+    return LaneGeometry(centre_y_m=centre, width_m=_width(lanes[first:], "ramp"), pieces=tuple(pieces))
+
+
+def _edges(lanes: list[Any]) -> tuple[str, ...]:
+    edges: list[str] = []
+    for lane in lanes:
+        if not _internal(lane) and (not edges or edges[-1] != lane.getEdge().getID()):
+            edges.append(lane.getEdge().getID())
+    return tuple(edges)
+
+
+def _is_after(lane: Any, at: Any, chain: list[Any]) -> bool:
+    """``lane`` comes after ``at``'s edge on the main lane (the ramp's route goes on there)."""
+    i = chain.index(at)
+    return chain.index(lane) > i and lane.getEdge() is not at.getEdge()
 
 
 _CHECKED_KEYS = ("ramp_length_m", "main_length_m", "lane_width_m", "main_lane_y_m", "ramp_lane_y_m")
@@ -145,7 +319,7 @@ def _net_values(road: RoadGeometry, key: str) -> tuple[float, ...]:
 
 def road_for(sc: Scenario) -> RoadGeometry:
     """The geometry of the scenario's net; a ``road.*`` value the scenario sets must agree with it."""
-    road = read_road(sc.net_path)
+    road = read_road(sc.net_path, ramp_lane=sc.road.ramp_lane, main_lane=sc.road.main_lane)
     for key in _CHECKED_KEYS:
         said = getattr(sc.road, key)
         if said is None:

@@ -21,7 +21,7 @@ from controller.domain.ids import AV_ID, FV_ID, RV_ID
 from controller.domain.road import RoadGeometry
 from controller.domain.state import Command, Lane, Neighbour, Phase, VehicleState
 from controller.errors import InputError, SimulationError
-from controller.sumo.demand import AV_SUMO_TYPE, AV_TYPE, HUMAN_TYPE, ROUTE_ID
+from controller.sumo.demand import AV_SUMO_TYPE, AV_TYPE, HUMAN_TYPE, ROUTE_ID, route_ids
 from controller.sumo.display import require_display
 from controller.sumo.process import SHUTDOWN_TIMEOUT_S, SumoProcess
 from controller.sumo.tools import preflight_net, sumo_binary, sumo_errors
@@ -131,7 +131,8 @@ class Sim:
         self._lane_of: dict[str, Lane] = {}
         self._length: dict[str, float] = {}
         self._width: dict[str, float] = {}
-        self._routes = {road.route_edges[0]: ROUTE_ID}  # first edge -> id of the route from it to the road end
+        # (lane, first edge) -> id of the route from that edge to the road end
+        self._routes = {(lane, edges[0]): rid for lane, (rid, edges) in route_ids(road).items()}
         self.time_s = 0.0
         self._process: SumoProcess | None = None  # traci: SUMO's own process
         self.shutdown_timeout_s = SHUTDOWN_TIMEOUT_S
@@ -208,12 +209,17 @@ class Sim:
                 self.k.start(self.command_line())
         except Exception as exc:  # libsumo raises TraCIException / FatalTraCIError
             raise SimulationError(f"SUMO failed to start: {sumo_errors(self.outputs.log) or exc}") from None
-        self._vars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION, c.VAR_LANE_ID, c.VAR_TYPE]
-        main_y, ramp_y = self.road.main_lane_y_m, self.road.ramp_lane_y_m
-        for lane in self.k.lane.getIDList():  # junction-internal lanes too, by their y
-            shape = self.k.lane.getShape(lane)
-            y = sum(p[1] for p in shape) / len(shape)
-            self._lane_of[lane] = Lane.MAIN if abs(y - main_y) <= abs(y - ramp_y) else Lane.RAMP
+        self._vars = [
+            c.VAR_POSITION,
+            c.VAR_ANGLE,
+            c.VAR_SPEED,
+            c.VAR_ACCELERATION,
+            c.VAR_LANE_ID,
+            c.VAR_TYPE,
+            c.VAR_LANEPOSITION,
+        ]
+        for lane in self.k.lane.getIDList():  # junction-internal lanes too
+            self._lane_of[lane] = self.road.role(lane)
             self.k.lane.setMaxSpeed(lane, self.sc.road.speed_limit_mps)
         self.time_s = float(self.k.simulation.getTime())
         return self
@@ -284,7 +290,7 @@ class Sim:
         for vid in self.k.vehicle.getIDList():
             if self._lane_of.get(self.k.vehicle.getLaneID(vid)) != lane:
                 continue
-            x = self.k.vehicle.getPosition(vid)[0]
+            x = self._station(vid)
             if x_m - length - behind_m <= x <= x_m + length + ahead_m:
                 self.k.vehicle.remove(vid)
                 removed.append(vid)
@@ -306,7 +312,7 @@ class Sim:
         for vid in k.getIDList():
             if self._lane_of.get(k.getLaneID(vid)) != lane:
                 continue
-            x, v = float(k.getPosition(vid)[0]), float(k.getSpeed(vid))
+            x, v = self._station(vid), float(k.getSpeed(vid))
             if x > x_m:  # a leader: our gap to its rear
                 need = secure_gap_m(speed_mps, tau, decel, v, float(k.getDecel(vid))) + min_gap
                 unsafe = x - float(k.getLength(vid)) - x_m < need
@@ -321,19 +327,19 @@ class Sim:
     def add_vehicle(
         self, vid: str, *, lane: Lane, x_m: float, speed_mps: float, vtype: str = HUMAN_TYPE, color: RGBA | None = None
     ) -> None:
-        """Insert a vehicle with its front bumper at ``x_m`` on ``lane``, on whichever of the
-        lane's edges holds ``x_m``."""
+        """Insert a vehicle with its front bumper at station ``x_m`` on ``lane``, on whichever
+        of the lane's edges holds ``x_m``."""
         piece = self.road.lane(lane).piece_at(x_m)
         if piece is None:
             raise SimulationError(f"cannot place {vid} at x={x_m:g} m: not on the {lane.name.lower()} lane")
         try:
             self.k.vehicle.add(
                 vid,
-                self._route_from(piece.edge_id),
+                self._route_from(lane, piece.edge_id),
                 typeID=vtype,
                 depart="now",
                 departLane=str(piece.index),
-                departPos=f"{x_m - piece.start_x_m:.6f}",
+                departPos=f"{self.road.lane_pos(piece, x_m):.6f}",
                 departSpeed=f"{speed_mps:.6f}",
             )
         except Exception as exc:  # libsumo/traci TraCIException: SUMO refused the vehicle outright
@@ -342,13 +348,14 @@ class Sim:
         if color is not None:
             self.k.vehicle.setColor(vid, color)
 
-    def _route_from(self, edge_id: str) -> str:
-        """A route from ``edge_id`` to the road end (added at first use beyond the first edge)."""
-        if edge_id not in self._routes:
-            edges = self.road.route_edges
-            self._routes[edge_id] = f"{ROUTE_ID}@{edge_id}"
-            self.k.route.add(self._routes[edge_id], list(edges[edges.index(edge_id) :]))
-        return self._routes[edge_id]
+    def _route_from(self, lane: Lane, edge_id: str) -> str:
+        """A route along ``lane``'s road from ``edge_id`` to the road end (added at first use
+        beyond the first edge)."""
+        if (lane, edge_id) not in self._routes:
+            rid, edges = route_ids(self.road)[lane]
+            self._routes[lane, edge_id] = f"{rid}@{edge_id}"
+            self.k.route.add(self._routes[lane, edge_id], list(edges[edges.index(edge_id) :]))
+        return self._routes[lane, edge_id]
 
     def add_av(self, state: VehicleState, *, sumo_drives: bool) -> None:
         """Insert the AV; an externally driven AV is detached from SUMO's models
@@ -408,10 +415,15 @@ class Sim:
         self.k.vehicle.setSpeed(vid, speed_mps)
 
     def front_x(self, vid: str) -> float | None:
-        """x of a vehicle's front bumper now; None when it is not (or no longer) on the road."""
+        """Station of a vehicle's front bumper now; None when it is not (or no longer) on the road."""
         if vid not in self.k.vehicle.getIDList():
             return None
-        return float(self.k.vehicle.getPosition(vid)[0])
+        return self._station(vid)
+
+    def _station(self, vid: str) -> float:
+        k = self.k.vehicle
+        x, y = k.getPosition(vid)
+        return self.road.to_lane(k.getLaneID(vid), float(k.getLanePosition(vid)), float(x), float(y), 0.0).s_m
 
     def subscribe(self, vids: list[str]) -> None:
         """Subscribe to the AV's surroundings and to the named vehicles (FV, RV)."""
@@ -431,16 +443,19 @@ class Sim:
             self._length[vtype] = float(self.k.vehicletype.getLength(vtype))
             self._width[vtype] = float(self.k.vehicletype.getWidth(vtype))
         x, y = vals[c.VAR_POSITION]
+        lane_id = vals[c.VAR_LANE_ID]
+        heading = sumo_angle_to_heading(vals[c.VAR_ANGLE])
+        p = self.road.to_lane(lane_id, float(vals[c.VAR_LANEPOSITION]), float(x), float(y), heading)
         st = VehicleState(
-            x_m=float(x),
-            y_m=float(y),
-            heading_rad=sumo_angle_to_heading(vals[c.VAR_ANGLE]),
+            x_m=p.s_m,
+            y_m=p.d_m,
+            heading_rad=p.heading_rad,
             speed_mps=float(vals[c.VAR_SPEED]),
             accel_mps2=float(vals[c.VAR_ACCELERATION]),
         )
         return Neighbour(
             vid=vid,
-            lane=self._lane_of.get(vals[c.VAR_LANE_ID], Lane.MAIN),
+            lane=self._lane_of.get(lane_id, Lane.OTHER),
             state=st,
             length_m=self._length[vtype],
             width_m=self._width[vtype],
@@ -475,7 +490,9 @@ class Sim:
         return tuple(self._neighbour(vid, vals) for vid, vals in sorted(ctx.items()) if vid != AV_ID)
 
     def move_av(self, cmd: Command) -> None:
-        self.place(AV_ID, cmd.x_m, cmd.y_m, angle_deg=heading_to_sumo_angle(cmd.heading_rad))
+        """Move the AV to the command's pose, given in lane coordinates."""
+        x, y, heading = self.road.to_world(cmd.x_m, cmd.y_m, cmd.heading_rad)
+        self.place(AV_ID, x, y, angle_deg=heading_to_sumo_angle(heading))
         self._pending_speed = (cmd.speed_mps, cmd.accel_mps2)
 
     def report_av_speed(self) -> None:

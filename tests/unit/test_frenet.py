@@ -33,11 +33,7 @@ def test_a_shifted_straight_road_measures_from_its_own_centre_line():
     assert (p.s_m, p.d_m) == (100.0, -3.5)
 
 
-@given(
-    s=st.floats(-20.0, 120.0),
-    d=st.floats(-8.0, 8.0),
-    h=st.floats(-0.5, 0.5),
-)
+@given(s=st.floats(-20.0, 120.0), d=st.floats(-8.0, 8.0), h=st.floats(-0.5, 0.5))
 def test_round_trip_on_a_curve(s, d, h):
     line = ReferenceLine(ARC)
     x, y, heading = line.to_world(s, d, h)

@@ -6,6 +6,7 @@ net from default netconvert are in tests/sumo/test_road_runs.py.
 
 from __future__ import annotations
 
+import math
 import re
 import uuid
 from pathlib import Path
@@ -57,8 +58,10 @@ def test_the_shipped_net_is_the_paper_road():
 
 def test_default_netconvert_offsets_are_taken_from_the_net(tmp_path):
     road = road_for(load_scenario(scenario(tmp_path, shifted_net(tmp_path, -1.75))))
-    assert (road.ramp_lane_y_m, road.main_lane_y_m) == (-5.25, -1.75)
+    # lane coordinates measure from the main lane's own centre line, wherever the net puts it
+    assert (road.ramp_lane_y_m, road.main_lane_y_m) == (-3.5, 0.0)
     assert (road.ramp_length_m, road.main_length_m) == (180.0, 250.0)
+    assert road.to_world(100.0, -3.5, 0.0) == (100.0, -5.25, 0.0)
 
 
 @pytest.mark.parametrize(
@@ -67,8 +70,8 @@ def test_default_netconvert_offsets_are_taken_from_the_net(tmp_path):
         ("ramp_length_m = 200.0", "200", "180"),
         ("main_length_m = 300.0", "300", "250"),
         ("lane_width_m = 3.0", "3", "3.5"),
-        ("main_lane_y_m = 0.0", "0", "-1.75"),
-        ("ramp_lane_y_m = -3.5", "-3.5", "-5.25"),
+        ("main_lane_y_m = 1.0", "1", "0"),  # lane coordinates: the main lane is at 0 on any net
+        ("ramp_lane_y_m = -5.25", "-5.25", "-3.5"),
     ],
 )
 def test_scenario_values_that_contradict_the_net_are_refused_with_both_numbers(tmp_path, line, said, net):
@@ -91,16 +94,14 @@ def _edit(tmp_path: Path, old: str, new: str) -> Path:
 @pytest.mark.parametrize(
     "old, new, fragment",
     [
-        # a curve: the main lane bends away from y = 0 after the ramp end
-        ('shape="180.00,0.00 250.00,0.00"', 'shape="180.00,0.00 215.00,2.00 250.00,8.00"', "E1_0 is not straight"),
-        # a road along y
-        ('shape="0.00,-3.50 180.00,-3.50"', 'shape="-3.50,0.00 -3.50,180.00"', "E0_0 is not straight"),
-        # the ramp lane left of the main lane
+        # the ramp lane turned away from the main lane
+        ('shape="0.00,-3.50 180.00,-3.50"', 'shape="-3.50,0.00 -3.50,180.00"', "E0_0 does not run beside"),
+        # the ramp lane left of the main lane, against SUMO's lane order
         ('shape="0.00,-3.50 180.00,-3.50"', 'shape="0.00,3.50 180.00,3.50"', "the ramp must be on the right"),
         ('shape="0.00,-3.50 180.00,-3.50"', 'shape="0.00,-5.00 180.00,-5.00"', "not side by side"),
-        ('shape="0.00,0.00 180.00,0.00"', 'shape="10.00,0.00 180.00,0.00"', "must start at x = 0"),
         ('shape="180.00,0.00 250.00,0.00"', 'shape="190.00,0.00 250.00,0.00"', "without gaps"),
-        ('<connection from="E0" to="E1" fromLane="1" toLane="0" dir="s" state="M"/>', "", "does not continue"),
+        # no lane goes on: no merge
+        ('<connection from="E0" to="E1" fromLane="1" toLane="0" dir="s" state="M"/>', "", "found 0 (none)"),
     ],
 )
 def test_nets_it_cannot_represent_are_refused_naming_the_net_and_why(tmp_path, old, new, fragment):
@@ -108,6 +109,30 @@ def test_nets_it_cannot_represent_are_refused_naming_the_net_and_why(tmp_path, o
     with pytest.raises(InputError) as err:
         read_road(net)
     assert str(net) in str(err.value) and fragment in str(err.value)
+
+
+def test_a_curved_main_lane_is_the_reference_line(tmp_path):
+    # the main lane bends after the ramp end: stations run along it, its curvature is the net's
+    net = _edit(tmp_path, 'shape="180.00,0.00 250.00,0.00"', 'shape="180.00,0.00 215.00,2.00 250.00,8.00"')
+    road = read_road(net)
+    bend = math.hypot(35.0, 2.0) + math.hypot(35.0, 6.0)
+    assert road.main_length_m == pytest.approx(180.0 + bend, abs=1e-9)
+    # the ramp end (180, -3.5) lies on the normal that bisects the bend at (180, 0), tilted back
+    half_turn = 0.5 * math.atan2(2.0, 35.0)
+    assert road.ramp_length_m == pytest.approx(180.0 - 3.5 * math.tan(half_turn), abs=1e-3)  # normals blend along E0
+    assert road.ramp_lane_y_m == pytest.approx(-3.5, abs=1e-12)
+    # each bend's turn is shared by the segments beside it
+    assert road.curvature_at(100.0) == pytest.approx(half_turn / 180.0) and road.curvature_at(200.0) > 0.0
+    assert road.to_world(road.main_length_m, 0.0, 0.0)[:2] == pytest.approx((250.0, 8.0))
+
+
+def test_the_merge_can_be_named_and_a_wrong_name_is_refused(tmp_path):
+    road = read_road(NET, ramp_lane="E0_0", main_lane="E0_1")
+    assert road == read_road(NET)
+    with pytest.raises(InputError, match="road.ramp_lane: no .* lane 'E9_0'"):
+        read_road(NET, ramp_lane="E9_0")
+    with pytest.raises(InputError, match="road.ramp_lane E0_1 does not end"):
+        read_road(NET, ramp_lane="E0_1", main_lane="E0_0")
 
 
 @pytest.mark.parametrize("text", ["<net>", "", "not xml at all", '<?xml version="1.0"?><net version="1.20"></net>'])
