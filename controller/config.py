@@ -83,7 +83,9 @@ class DemandConfig:
 
 @dataclass(frozen=True)
 class AVConfig:
-    start_x_m: float = _f(40.0, 0.0, 10000.0)  # AV front bumper when control starts
+    # AV front bumper when control starts, this far after the ramp lane begins to run beside
+    # the main lane (the paper's road: from its start; controller.domain.road.RoadGeometry.av_start_x_m)
+    start_x_m: float = _f(40.0, 0.0, 10000.0)
     start_speed_mps: float = _f(22.0, 0.0, 100.0)  # paper: 22 m/s
     desired_speed_mps: float = _f(26.4, 0.1, 100.0)  # paper: "26,4" m/s
     fv_speed_mps: float = _f(22.0, 0.0, 100.0)  # FV's insertion speed

@@ -79,7 +79,10 @@ def av_start_state(scenario: Scenario, road: RoadGeometry) -> VehicleState:
     from controller.domain.state import VehicleState
 
     return VehicleState(
-        x_m=scenario.av.start_x_m, y_m=road.ramp_lane_y_m, heading_rad=0.0, speed_mps=scenario.av.start_speed_mps
+        x_m=road.av_start_x_m(scenario.av.start_x_m),
+        y_m=road.ramp_lane_y_m,
+        heading_rad=0.0,
+        speed_mps=scenario.av.start_speed_mps,
     )
 
 

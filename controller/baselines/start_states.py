@@ -72,7 +72,7 @@ def grid_start_states(sc: Scenario, road: RoadGeometry) -> list[StartState]:
     for v in GRID_SPEEDS_MPS:
         for var in GRID_VARIANTS:
             st = VehicleState(
-                x_m=sc.av.start_x_m,
+                x_m=road.av_start_x_m(sc.av.start_x_m),
                 y_m=road.ramp_lane_y_m + toward * var.offset_m,
                 heading_rad=toward * var.heading_rad,
                 speed_mps=v,

@@ -12,6 +12,7 @@ y(x) with slope y' = dy/dx the curvature is ``kappa = y'' / (1 + y'^2)^(3/2)``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -100,6 +101,33 @@ def motion_along_path(
     v = xd * root
     kappa = ypp / (q * root)
     return v, xdd * root + v * v * kappa * yp, kappa
+
+
+def limits_on_curve(vehicle: VehicleConfig, *, curvature_per_m: float, speed_mps: float) -> VehicleConfig:
+    """The vehicle's limits for a path planned in lane coordinates along a lane that itself
+    turns with curvature up to ``|curvature_per_m|``.
+
+    The path's curvature on the road is its curvature in lane coordinates plus the lane's
+    (to first order in offset x lane curvature, a few per cent on any road curve a lane
+    change is made on), so the steering limit of eq. 1, kappa = tan(delta) / L, leaves
+    tan(delta_max) / L - |kappa_ref| to the manoeuvre, and the lateral acceleration
+    v^2 kappa leaves a_lat_max - v^2 |kappa_ref| at speeds up to ``speed_mps``. A straight
+    lane leaves the limits as they are (the same object). Raises ValueError when the curve
+    alone uses them up.
+    """
+    k = abs(curvature_per_m)
+    if k == 0.0:
+        return vehicle
+    k_left = math.tan(vehicle.max_steer_rad) / vehicle.wheelbase_m - k
+    a_left = vehicle.max_lat_accel_mps2 - speed_mps * speed_mps * k
+    if k_left <= 0.0 or a_left <= 0.0:
+        raise ValueError(
+            f"the lane's curvature {k:.4g} 1/m leaves no room within vehicle.max_steer_rad and "
+            f"vehicle.max_lat_accel_mps2 at {speed_mps:g} m/s (radius {1.0 / k:.4g} m)"
+        )
+    return dataclasses.replace(
+        vehicle, max_steer_rad=math.atan(k_left * vehicle.wheelbase_m), max_lat_accel_mps2=a_left
+    )
 
 
 # Reason codes shared by :meth:`Limits.violation` and the planner's candidate table.

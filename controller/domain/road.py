@@ -33,7 +33,7 @@ class LanePiece:
     index: int  # the lane's index on its edge (SUMO's departLane)
     start_x_m: float  # station of its start
     end_x_m: float  # station of its end
-    shape: ReferenceLine  # its own centre line (SUMO's lane positions run along it)
+    shape: ReferenceLine | None  # its own centre line (SUMO's lane positions run along it); None: a point
     length_m: float  # SUMO's length of it (lane positions are scaled to it)
     internal: bool = False  # a junction-internal lane: no vehicle is placed on it
     beside: bool = True  # at the lane's offset from the reference line over its whole length
@@ -101,7 +101,7 @@ class RoadGeometry:
         at ``lane_pos_m`` along it: through the reference line, except on a ramp piece not
         beside it, where the station runs along the ramp itself and the offset is the ramp's."""
         piece = self._pieces.get(lane_id)
-        if piece is None or piece.beside:
+        if piece is None or piece.beside or piece.shape is None:
             return self.frame.to_lane(x_m, y_m, heading_rad)
         own = piece.shape.to_lane(x_m, y_m, heading_rad)
         return LanePoint(s_m=piece.station(lane_pos_m), d_m=self.ramp.centre_y_m + own.d_m, heading_rad=own.heading_rad)
@@ -112,12 +112,17 @@ class RoadGeometry:
 
     def lane_pos(self, piece: LanePiece, x_m: float) -> float:
         """SUMO's lane position on ``piece`` of a front bumper at station ``x_m`` on its lane."""
-        if not piece.beside:
+        if not piece.beside or piece.shape is None:
             return x_m - piece.start_x_m
         centre = self.ramp.centre_y_m if self._roles[piece.lane_id] == Lane.RAMP else self.main.centre_y_m
         wx, wy, _ = self.frame.to_world(x_m, centre)
         along = piece.shape.to_lane(wx, wy).s_m
         return along if piece.length_m == piece.shape.length_m else along * piece.length_m / piece.shape.length_m
+
+    def av_start_x_m(self, after_m: float) -> float:
+        """Station of the AV's start, ``av.start_x_m`` = ``after_m`` metres after the ramp lane
+        begins to run beside the main lane (the paper's road: from its start)."""
+        return self.ramp.beside_from_x_m + after_m
 
     def curvature_at(self, x_m: float) -> float:
         """Curvature (1/m) of the reference line at station ``x_m``."""

@@ -7,10 +7,12 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
-from controller.config import Scenario
+from controller.config import Scenario, VehicleConfig
+from controller.domain.bicycle import limits_on_curve
 from controller.domain.idm import idm_accel, integrate_longitudinal
 from controller.domain.road import RoadGeometry
 from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState
+from controller.errors import InputError
 from controller.planning.decision import virtual_main_speed
 
 
@@ -21,6 +23,21 @@ class Event:
     t_rel_s: float
     kind: str  # "decision", "plan", "replan", "abort", "merge", "plan_failed", ...
     detail: str = ""
+
+
+def vehicle_on_road(sc: Scenario, road: RoadGeometry) -> VehicleConfig:
+    """``sc.vehicle`` with the steering and lateral-acceleration room the road's curves leave
+    (:func:`~controller.domain.bicycle.limits_on_curve`): the reference line's largest
+    curvature from the AV's start to the road end, at the fastest speed a plan aims for
+    (``av.desired_speed_mps`` or the planner's v_comfort plus its band, whichever is higher;
+    our choice, docs/nets.md)."""
+    x0 = road.av_start_x_m(sc.av.start_x_m)
+    k = road.frame.max_abs_curvature_per_m(x0, road.main_length_m)
+    speed = max(sc.av.desired_speed_mps, sc.planner.v_comfort_mps + sc.planner.v_end_band_mps)
+    try:
+        return limits_on_curve(sc.vehicle, curvature_per_m=k, speed_mps=speed)
+    except ValueError as exc:
+        raise InputError(f"road.net_file: {road.net_file}: {exc}") from None
 
 
 class Method(ABC):

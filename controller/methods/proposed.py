@@ -28,7 +28,7 @@ from controller.config import Scenario
 from controller.domain.footprint import footprint
 from controller.domain.road import RoadGeometry
 from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState
-from controller.methods.base import Method
+from controller.methods.base import Method, vehicle_on_road
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
 from controller.planning.arrow_cluster import ArrowClusterPlanner
@@ -43,7 +43,9 @@ class ProposedMethod(Method):
 
     def __init__(self, sc: Scenario, road: RoadGeometry) -> None:
         super().__init__(sc, road)
-        self.planner = ArrowClusterPlanner(sc.planner, sc.vehicle)
+        # lane coordinates: the road's curves take their share of the steering and lateral limits
+        self.vehicle = vehicle_on_road(sc, road)
+        self.planner = ArrowClusterPlanner(sc.planner, self.vehicle)
         # A second, shorter cluster for merging slowly near the ramp end (or from a stop):
         # the paper's d_min..d_max assumes ramp speeds, and a stopped AV cannot reach them.
         p = sc.planner
@@ -54,7 +56,7 @@ class ProposedMethod(Method):
             t_max_s=max(p.slow_t_max_s, p.t_min_s),
             v_end_band_mps=p.slow_v_end_band_mps,
         )
-        self.slow_planner = ArrowClusterPlanner(slow, sc.vehicle)
+        self.slow_planner = ArrowClusterPlanner(slow, self.vehicle)
         self.unsat = Unsatisfaction(sc.decision, desired_speed_mps=sc.av.desired_speed_mps, step_s=self.dt)
         self.state: VehicleState | None = None
         self.plan: Plan | None = None

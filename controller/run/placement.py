@@ -50,7 +50,7 @@ def place_vehicles(
     sim: Sim, sc: Scenario, spec: RunSpec, perturbations: Sequence[Perturbation], *, sumo_drives: bool
 ) -> Placed:
     """Insert FV, RV and AV (clearing room for them) and subscribe to them."""
-    x_av = sc.av.start_x_m
+    x_av = sim.road.av_start_x_m(sc.av.start_x_m)
     x_fv, x_rv = x_av + spec.distance_m, x_av - sc.av.rv_gap_m
     for lane, x, speed in (
         (Lane.MAIN, x_fv, sc.av.fv_speed_mps),

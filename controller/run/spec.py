@@ -26,22 +26,29 @@ def check_distance(sc: Scenario, road: RoadGeometry, distance_m: float, *, key: 
     """The FV's whole body, front bumper at x_AV + distance, must lie on the main lane."""
     if not math.isfinite(distance_m):
         raise InputError(f"{key}: must be finite, got {distance_m!r}")
-    lo, hi = sc.vehicle.length_m, road.main_length_m
-    x_fv = sc.av.start_x_m + distance_m
+    lo, hi = road.main.start_x_m + sc.vehicle.length_m, road.main_length_m
+    x_av = road.av_start_x_m(sc.av.start_x_m)
+    x_fv = x_av + distance_m
     if not lo <= x_fv <= hi:
         raise InputError(
             f"{key}: {distance_m:g} m puts the FV at x={x_fv:g} m, off the main lane [{lo:g}, {hi:g}] m "
-            f"(distances {lo - sc.av.start_x_m:g} to {hi - sc.av.start_x_m:g} m)"
+            f"(distances {lo - x_av:g} to {hi - x_av:g} m)"
         )
 
 
 def check_start(sc: Scenario, road: RoadGeometry) -> None:
     """The AV's whole body must start on the ramp lane (the RV's rear: controller.config)."""
+    x_av = road.av_start_x_m(sc.av.start_x_m)
     hi = road.ramp_length_m - sc.vehicle.length_m
-    if sc.av.start_x_m >= hi:
+    if x_av >= hi:
         raise InputError(
             f"av.start_x_m: {sc.av.start_x_m:g} m puts the AV beyond the end of the ramp lane "
-            f"(it ends at x={road.ramp_length_m:g} m; the AV must start before x={hi:g} m)"
+            f"(at x={x_av:g} m; it ends at x={road.ramp_length_m:g} m; the AV must start before x={hi:g} m)"
+        )
+    if x_av - sc.av.rv_gap_m < road.ramp.start_x_m + sc.vehicle.length_m:
+        raise InputError(
+            f"av.rv_gap_m: {sc.av.rv_gap_m:g} m puts the RV at x={x_av - sc.av.rv_gap_m:g} m, before the start of "
+            f"the ramp lane (x={road.ramp.start_x_m:g} m) on {road.net_file}"
         )
 
 

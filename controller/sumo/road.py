@@ -212,8 +212,12 @@ def _upstream(net: Any, lane: Any) -> list[Any]:
 
 
 def _shape(lane: Any) -> list[tuple[float, float]]:
+    """The lane's centre line; a junction-internal lane may be a single point (netconvert
+    writes one of length 0.1 m where a lane drops without a junction radius)."""
     pts = [(float(x), float(y)) for x, y, *_ in lane.getShape()]
     finite = all(math.isfinite(v) and abs(v) < 1e9 for p in pts for v in p)
+    if _internal(lane) and finite and len(pts) >= 1:
+        return pts if len(pts) >= 2 else pts * 2
     if len(pts) < 2 or not finite or all(p == pts[0] for p in pts):
         raise _Refused(f"lane {lane.getID()} has no usable centre line ({len(pts)} points)")
     return pts
@@ -252,7 +256,7 @@ def _piece(lane: Any, start_m: float, end_m: float, *, beside: bool = True) -> L
         index=int(lane.getIndex()),
         start_x_m=start_m,
         end_x_m=end_m,
-        shape=ReferenceLine(_shape(lane)),
+        shape=_own_line(lane),
         length_m=length,
         internal=_internal(lane),
         beside=beside,
@@ -263,6 +267,11 @@ def _beside(frame: ReferenceLine, lanes: list[Any]) -> tuple[LanePiece, ...]:
     """Pieces of lanes beside the reference line, stations where their ends project onto it."""
     ends = [(_shape(lane)[0], _shape(lane)[-1]) for lane in lanes]
     return tuple(_piece(lane, frame.to_lane(*a).s_m, frame.to_lane(*b).s_m) for lane, (a, b) in zip(lanes, ends))
+
+
+def _own_line(lane: Any) -> ReferenceLine | None:
+    shape = _shape(lane)
+    return None if all(p == shape[0] for p in shape) else ReferenceLine(shape)
 
 
 def _ramp(frame: ReferenceLine, lanes: list[Any]) -> LaneGeometry:

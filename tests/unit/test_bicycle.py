@@ -159,3 +159,15 @@ def test_limit_violation_reasons(limits, speed, accel, kappa, reason):
 def test_limits_accept_a_state_exactly_on_the_limit(limits):
     assert limits.violation(speed_mps=[33.0], accel_mps2=[3.0], curvature_per_m=[0.0]) is None
     assert limits.violation(speed_mps=[33.001], accel_mps2=[0.0], curvature_per_m=[0.0]) == "speed"
+
+
+def test_a_curved_lane_takes_its_share_of_the_steering_and_lateral_limits():
+    from controller.domain.bicycle import limits_on_curve
+
+    v = VehicleConfig()  # tan(0.5)/2.7 = 0.2023 1/m, 4 m/s^2
+    assert limits_on_curve(v, curvature_per_m=0.0, speed_mps=26.4) is v
+    left = limits_on_curve(v, curvature_per_m=-1.0 / 500.0, speed_mps=26.4)  # a right-hand curve, R = 500 m
+    assert math.tan(left.max_steer_rad) / left.wheelbase_m == pytest.approx(math.tan(0.5) / 2.7 - 1.0 / 500.0)
+    assert left.max_lat_accel_mps2 == pytest.approx(4.0 - 26.4**2 / 500.0)  # 2.61 m/s^2 left to the lane change
+    with pytest.raises(ValueError, match="radius 150 m"):
+        limits_on_curve(v, curvature_per_m=1.0 / 150.0, speed_mps=26.4)  # 4.65 m/s^2 on the curve alone
