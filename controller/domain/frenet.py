@@ -160,10 +160,21 @@ class ReferenceLine:
             return 0.0
         return float(self._kappa[self._segment_of_s(s_m)])
 
-    def max_abs_curvature_per_m(self, s0_m: float, s1_m: float) -> float:
-        """Largest |curvature| over stations [s0, s1]."""
-        lo, hi = self._segment_of_s(min(s0_m, s1_m)), self._segment_of_s(max(s0_m, s1_m))
-        return float(np.abs(self._kappa[lo : hi + 1]).max())
+    def max_abs_curvature_per_m(self, s0_m: float, s1_m: float, *, window_m: float) -> float:
+        """Largest |mean curvature| over any ``window_m`` of stations inside [s0, s1]: the
+        heading change across the window over its length (sampled every metre). A window
+        keeps the short S-bends of SUMO's junction shapes (a few centimetres sideways over a
+        few metres, turning back at once) from counting as curves."""
+        lo, hi = min(s0_m, s1_m) + 0.5 * window_m, max(s0_m, s1_m) - 0.5 * window_m
+        if hi < lo:  # a stretch shorter than the window: the one window over it
+            lo = hi = 0.5 * (s0_m + s1_m)
+        centres = np.linspace(lo, hi, max(2, int(math.ceil(hi - lo)) + 1))
+        # the heading through the segments' midpoints, linear in between (so that the
+        # window does not count whole segments' turns)
+        mids = 0.5 * (self._s[:-1] + self._s[1:])
+        theta = np.unwrap(self._theta)
+        ends = np.interp(centres[:, None] + [-0.5 * window_m, 0.5 * window_m], mids, theta)
+        return float(np.abs(ends[:, 1] - ends[:, 0]).max() / window_m)
 
 
 def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:

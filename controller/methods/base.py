@@ -25,14 +25,19 @@ class Event:
     detail: str = ""
 
 
+CURVE_WINDOW_M = 20.0  # curvature of the road averaged over this length (docs/nets.md): our choice
+
+
 def vehicle_on_road(sc: Scenario, road: RoadGeometry) -> VehicleConfig:
     """``sc.vehicle`` with the steering and lateral-acceleration room the road's curves leave
     (:func:`~controller.domain.bicycle.limits_on_curve`): the reference line's largest
-    curvature from the AV's start to the road end, at the fastest speed a plan aims for
+    mean curvature over any ``CURVE_WINDOW_M`` from the AV's start to the ramp end (where
+    every lane change is made; after it the AV keeps to the lane's centre line as SUMO's
+    drivers do, whatever its shape), at the fastest speed a plan aims for
     (``av.desired_speed_mps`` or the planner's v_comfort plus its band, whichever is higher;
     our choice, docs/nets.md)."""
     x0 = road.av_start_x_m(sc.av.start_x_m)
-    k = road.frame.max_abs_curvature_per_m(x0, road.main_length_m)
+    k = road.frame.max_abs_curvature_per_m(x0, road.ramp_length_m, window_m=CURVE_WINDOW_M)
     speed = max(sc.av.desired_speed_mps, sc.planner.v_comfort_mps + sc.planner.v_end_band_mps)
     try:
         return limits_on_curve(sc.vehicle, curvature_per_m=k, speed_mps=speed)

@@ -81,7 +81,12 @@ def test_curvature_of_an_arc_and_of_a_straight_line():
     assert ReferenceLine([(0.0, 0.0), (10.0, 0.0)]).curvature_at(5.0) == 0.0
     right = ReferenceLine([(x, -y) for x, y in ARC])  # the mirror image turns right
     assert right.curvature_at(40.0) == pytest.approx(-1.0 / R_M, rel=1e-3)
-    assert arc.max_abs_curvature_per_m(0.0, arc.length_m) == pytest.approx(1.0 / R_M, rel=1e-2)
+    assert arc.max_abs_curvature_per_m(0.0, arc.length_m, window_m=10.0) == pytest.approx(1.0 / R_M, rel=1e-3)
+    # a 5 cm sideways jog over 6 m turns back at once: over a 20 m window it is no curve
+    wiggle = ReferenceLine([(0.0, 0.0), (100.0, 0.0), (102.0, 0.05), (104.0, 0.05), (106.0, 0.0), (200.0, 0.0)])
+    sharpest = max(abs(wiggle.curvature_at(s)) for s in np.linspace(99.0, 105.0, 61))
+    assert sharpest > 0.01
+    assert wiggle.max_abs_curvature_per_m(0.0, 200.0, window_m=20.0) < 0.1 * sharpest
 
 
 def test_beyond_the_ends_the_line_goes_on_straight():
