@@ -86,7 +86,8 @@ def test_curvature_of_an_arc_and_of_a_straight_line():
     wiggle = ReferenceLine([(0.0, 0.0), (100.0, 0.0), (102.0, 0.05), (104.0, 0.05), (106.0, 0.0), (200.0, 0.0)])
     sharpest = max(abs(wiggle.curvature_at(s)) for s in np.linspace(99.0, 105.0, 61))
     assert sharpest > 0.01
-    assert wiggle.max_abs_curvature_per_m(0.0, 200.0, window_m=20.0) < 0.1 * sharpest
+    # (at most its largest heading, 0.025 rad, over half the window, against 0.0125 1/m at a point)
+    assert wiggle.max_abs_curvature_per_m(0.0, 200.0, window_m=20.0) <= math.atan2(0.05, 2.0) / 10.0
 
 
 def test_beyond_the_ends_the_line_goes_on_straight():
