@@ -65,9 +65,10 @@ def _cmd_run(a: argparse.Namespace) -> int:
 
 
 def _cmd_net(a: argparse.Namespace) -> int:
-    from controller.sumo.netgen import build_net
+    from controller.sumo.netgen import build_net, shipped_net_dirs
 
-    print(build_net(Path(a.net_dir)))
+    for net_dir in [Path(a.net_dir)] if a.net_dir is not None else shipped_net_dirs():
+        print(build_net(net_dir))
     return 0
 
 
@@ -92,8 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--delay", type=float, default=0.0, help="sumo-gui delay per step in ms")
     r.set_defaults(func=_cmd_run)
 
-    n = sub.add_parser("net", help="regenerate sumo_net/ramp.net.xml with netconvert")
-    n.add_argument("--net-dir", default=str(Path(__file__).resolve().parents[1] / "sumo_net"))
+    n = sub.add_parser("net", help="rebuild the shipped nets (sumo_net/, sumo_net/nets/*/) with netconvert")
+    n.add_argument("--net-dir", default=None, help="only the net of this directory (its one *.netccfg)")
     n.set_defaults(func=_cmd_net)
 
     for register in _extensions():
