@@ -374,7 +374,13 @@ class Sim:
             self.k.vehicle.setLaneChangeMode(AV_ID, 0)
         # moveToXY right after add forces the insertion at the next step; a SUMO-driven AV
         # is handed back to SUMO's models simply by not moving it again
-        self.move_av(Command(state.x_m, state.y_m, state.heading_rad, state.speed_mps, 0.0, Phase.RAMP))
+        start = Command(state.x_m, state.y_m, state.heading_rad, state.speed_mps, 0.0, Phase.RAMP)
+        if sumo_drives:  # placed only: a speed set here would hold it for good
+            x, y, heading = self.road.to_world(start.x_m, start.y_m, start.heading_rad)
+            self.place(AV_ID, x, y, angle_deg=heading_to_sumo_angle(heading))
+            self._pending_speed = (start.speed_mps, start.accel_mps2)
+        else:
+            self.move_av(start)
 
     def hold_lane(self, vid: str, hold: bool) -> None:
         """Forbid (or restore) SUMO's lane changing for a background vehicle."""
@@ -490,8 +496,16 @@ class Sim:
         return tuple(self._neighbour(vid, vals) for vid, vals in sorted(ctx.items()) if vid != AV_ID)
 
     def move_av(self, cmd: Command) -> None:
-        """Move the AV to the command's pose, given in lane coordinates."""
+        """Move the AV to the command's pose, given in lane coordinates, at the command's speed.
+
+        Without the speed SUMO derives one from the distance along its lanes between the old
+        and the new position, which is not the distance driven where lanes of one edge differ
+        in geometric length (a curve), where a junction-internal lane is longer than its shape
+        (a lane drop through a junction) or when the move crosses lanes: the speed spike of a
+        moveToXY vehicle (docs/sumo-notes.md). With setSpeed in the same step SUMO keeps the
+        given speed for the step, so FCD, SSM and the followers see the AV's real speed."""
         x, y, heading = self.road.to_world(cmd.x_m, cmd.y_m, cmd.heading_rad)
+        self.k.vehicle.setSpeed(AV_ID, cmd.speed_mps)
         self.place(AV_ID, x, y, angle_deg=heading_to_sumo_angle(heading))
         self._pending_speed = (cmd.speed_mps, cmd.accel_mps2)
 
