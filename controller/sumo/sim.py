@@ -523,13 +523,20 @@ class Sim:
         return out
 
     # -- sumo-gui: the view and shapes (gui.overlay), FCD playback (gui.fcd_play) -------
+    # The view, texts and polylines take lane coordinates (what the overlay draws).
+    def _world(self, x_m: float, y_m: float) -> tuple[float, float]:
+        x, y, _ = self.road.to_world(x_m, y_m, 0.0)
+        return x, y
+
     def set_view(self, x0_m: float, y0_m: float, x1_m: float, y1_m: float) -> None:
-        """Show this road rectangle; sumo-gui fits it to the canvas."""
-        self.k.gui.setBoundary(GUI_VIEW, x0_m, y0_m, x1_m, y1_m)
+        """Show this road rectangle (its bounding box on a curve); sumo-gui fits it to the canvas."""
+        corners = [self._world(x, y) for x in (x0_m, x1_m) for y in (y0_m, y1_m)]
+        xs, ys = [c[0] for c in corners], [c[1] for c in corners]
+        self.k.gui.setBoundary(GUI_VIEW, min(xs), min(ys), max(xs), max(ys))
 
     def centre_view(self, x_m: float, y_m: float) -> None:
         """Move the view's centre, keeping the zoom."""
-        self.k.gui.setOffset(GUI_VIEW, x_m, y_m)
+        self.k.gui.setOffset(GUI_VIEW, *self._world(x_m, y_m))
 
     def screenshot(self, path: Path, width_px: int, height_px: int) -> None:
         """Ask for a picture of the view; sumo-gui writes it during the next step."""
@@ -537,10 +544,10 @@ class Sim:
 
     def add_text(self, pid: str, x_m: float, y_m: float, *, layer: int) -> None:
         """A transparent point of interest that shows only its text (see :meth:`set_text`)."""
-        self.k.poi.add(pid, x_m, y_m, (0, 0, 0, 0), "", layer)
+        self.k.poi.add(pid, *self._world(x_m, y_m), (0, 0, 0, 0), "", layer)
 
     def move_text(self, pid: str, x_m: float, y_m: float) -> None:
-        self.k.poi.setPosition(pid, x_m, y_m)
+        self.k.poi.setPosition(pid, *self._world(x_m, y_m))
 
     def set_text(self, pid: str, text: str) -> None:
         self.k.poi.setParameter(pid, "PARAM_TEXT", text)
@@ -549,7 +556,7 @@ class Sim:
         self, pid: str, points: list[tuple[float, float]], *, color: RGBA, kind: str, layer: int, width_m: float
     ) -> None:
         """An open polyline of ``width_m`` drawn above the road (invisible to the vehicles)."""
-        self.k.polygon.add(pid, points, color, False, kind, layer, width_m)
+        self.k.polygon.add(pid, [self._world(x, y) for x, y in points], color, False, kind, layer, width_m)
 
     def remove_shape(self, pid: str) -> None:
         self.k.polygon.remove(pid)

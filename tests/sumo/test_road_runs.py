@@ -38,9 +38,10 @@ def test_a_default_netconvert_net_merges_on_its_own_lane_centres(default_net, tm
     assert main(["run", str(scen), "--distance", str(distance), "--seed", "1", "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["merged"] is True and s["collisions"] == 0
+    # lane coordinates: offsets from the main lane's own centre line (y = -1.75 in the net)
     steps = pd.read_parquet(out / "steps.parquet")
-    assert steps["av_y_m"].iloc[0] == -5.25 and steps["av_y_m"].iloc[-1] == pytest.approx(-1.75, abs=1e-6)
-    assert steps["fv_y_m"].iloc[0] == -1.75 and steps["rv_y_m"].iloc[0] == -5.25
+    assert steps["av_y_m"].iloc[0] == -3.5 and steps["av_y_m"].iloc[-1] == pytest.approx(0.0, abs=1e-6)
+    assert steps["fv_y_m"].iloc[0] == 0.0 and steps["rv_y_m"].iloc[0] == -3.5
 
 
 def test_a_scenario_that_contradicts_the_net_is_refused_before_sumo(default_net, tmp_path, capsys):

@@ -1,0 +1,90 @@
+"""The shipped nets (scenarios/nets/) and a user's own plain-netconvert net: the proposed
+method merges on each, collision-free by the project's judge and SUMO's, ends on the target
+lane's centre line as the net draws it (sumolib, not the project's lane coordinates), and
+SUMO reports the AV's commanded speed at every step, junctions and curves included."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import sumolib
+
+from controller.cli import main
+from controller.sumo.netgen import build_net, shipped_net_dirs
+from controller.sumo.tools import sumo_binary
+
+NETS = ("lane_drop", "accel_lane", "loop", "osm")
+
+
+def _run(scenario: Path, out: Path, distance: float, seed: int, *extra: str) -> dict:
+    args = ["run", str(scenario), "--distance", str(distance), "--seed", str(seed), "--out", str(out), *extra]
+    assert main(args) == 0
+    return json.loads((out / "summary.json").read_text())
+
+
+def _av_rows(fcd: Path) -> list[tuple[float, ET.Element]]:
+    return [(float(ts.get("time")), v) for ts in ET.parse(fcd).getroot() for v in ts if v.get("id") == "av"]
+
+
+def _check_run(out: Path, summary: dict) -> None:
+    assert summary["merged"] is True
+    assert summary["collisions"] == 0 and summary["av_caused_collisions"] == 0 and summary["project_collisions"] == 0
+    assert not [c for c in ET.parse(out / "collisions.xml").getroot() if "av" in (c.get("collider"), c.get("victim"))]
+    rows = _av_rows(out / "fcd.xml")
+    net = sumolib.net.readNet(str(out / "ramp.net.xml"), withInternal=True)
+    _, last = rows[-1]
+    lane = net.getLane(last.get("lane"))
+    _, dist = lane.getClosestLanePosAndDist((float(last.get("x")), float(last.get("y"))))
+    assert dist <= 0.1, f"the AV ends {dist:.3f} m off the centre line of {lane.getID()}"
+    # FCD stamps a step with the time it began; steps.parquet with the time it ended
+    steps = pd.read_parquet(out / "steps.parquet").set_index("time_s")["av_speed_mps"]
+    reported = {round(t + 0.1, 6): float(v.get("speed")) for t, v in rows}
+    common = [t for t in steps.index if t in reported]
+    assert len(common) >= len(steps) - 1
+    assert max(abs(reported[t] - steps[t]) for t in common) <= 1e-4  # FCD's 4 decimals
+
+
+@pytest.mark.parametrize("name", NETS)
+def test_the_proposed_method_merges_on_each_shipped_net(root, tmp_path, name):
+    out = tmp_path / name
+    summary = _run(root / "scenarios" / "nets" / f"{name}.toml", out, -5.0, 1, "--set", "run.warmup_s=15.0")
+    _check_run(out, summary)
+    steps = pd.read_parquet(out / "steps.parquet")
+    assert steps["av_lane"].iloc[-1] == 1  # the main lane, by the SUMO lane it is on
+
+
+def test_rebuilding_every_shipped_net_gives_the_same_file(tmp_path):
+    for net_dir in shipped_net_dirs():
+        shipped = next(net_dir.glob("*.net.xml"))
+        assert build_net(net_dir, output=tmp_path / shipped.name).read_bytes() == shipped.read_bytes(), shipped
+
+
+NODES = """<nodes>
+    <node id="a" x="-100" y="40"/> <node id="m" x="250" y="40"/> <node id="n" x="480" y="95"/>
+    <node id="z" x="700" y="150"/> <node id="r" x="60" y="-30"/>
+</nodes>"""
+EDGES = """<edges>
+    <edge id="in" from="a" to="m" numLanes="2" speed="30"/>
+    <edge id="slip" from="r" to="m" numLanes="1" speed="20"/>
+    <edge id="acc" from="m" to="n" numLanes="3" speed="30"/>
+    <edge id="out" from="n" to="z" numLanes="2" speed="30"/>
+</edges>"""
+
+
+def test_a_users_plain_netconvert_net_works_by_naming_it(tmp_path):
+    """Nodes and edges of one's own (a ramp at an angle into a two-lane road that turns at
+    the merge), plain netconvert, and a scenario that names the net and nothing else."""
+    (tmp_path / "my.nod.xml").write_text(NODES)
+    (tmp_path / "my.edg.xml").write_text(EDGES)
+    cmd = [sumo_binary("netconvert"), "-n", "my.nod.xml", "-e", "my.edg.xml", "-o", "my.net.xml"]
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text('[road]\nnet_file = "my.net.xml"\n')
+    out = tmp_path / "run"
+    _check_run(out, _run(scenario, out, 5.0, 2))
