@@ -211,6 +211,17 @@ class HostileConfig:
 
 
 @dataclass(frozen=True)
+class SensingConfig:
+    """What the AV's sensors make of its surroundings (controller/domain/sensing.py); perfect
+    by default. The project's collision judge and steps.parquet keep the true states."""
+
+    range_m: float | None = _f(None, 1.0, 1000.0)  # around the AV's front bumper (None: all of run.sensing_range_m)
+    position_noise_m: float = _f(0.0, 0.0, 10.0)  # std of Gaussian noise on each vehicle's x and y
+    speed_noise_mps: float = _f(0.0, 0.0, 10.0)  # std of Gaussian noise on each vehicle's speed
+    latency_s: float = _f(0.0, 0.0, 5.0)  # the method sees the surroundings this long ago (whole steps)
+
+
+@dataclass(frozen=True)
 class SafetyConfig:
     """How the project attributes a collision (controller/run/contacts.py, docs/safety.md)."""
 
@@ -243,6 +254,7 @@ class Scenario:
     apf: APFConfig = field(default_factory=APFConfig)
     hostile: HostileConfig = field(default_factory=HostileConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     base_dir: str = "."  # directory of the scenario file; relative paths resolve against it
 

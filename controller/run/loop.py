@@ -19,6 +19,7 @@ import pandas as pd
 from controller.config import Scenario
 from controller.domain.footprint import ttc_2d
 from controller.domain.ids import FV_ID, RV_ID
+from controller.domain.sensing import Sensor
 from controller.domain.state import Lane, Neighbour, Snapshot
 from controller.files import write_json_atomic
 from controller.methods.base import Method
@@ -116,9 +117,11 @@ def step_loop(
     t0: float,
     rec: Recording,
     on_step: OnStep | None,
+    sensor: Sensor | None = None,
 ) -> None:
     """Every step: read, record, perturb, act, move, step; until the road end, the time
-    limit or the AV leaving."""
+    limit or the AV leaving. The method acts on what ``sensor`` makes of the step (default:
+    the truth); the collision judge, the step log and the perturbations see the truth."""
     judge = ContactJudge(
         length_m=sc.vehicle.length_m, width_m=sc.vehicle.width_m, cut_in_window_s=sc.safety.cut_in_window_s
     )
@@ -143,7 +146,7 @@ def step_loop(
         if snap.t_rel_s >= sc.run.max_duration_s - 1e-9:
             return
         c0 = time.perf_counter_ns()
-        cmd = method.act(snap)
+        cmd = method.act(snap if sensor is None else sensor.perceive(snap))
         rec.controller_ns.append(time.perf_counter_ns() - c0)
         s0 = time.perf_counter_ns()
         if cmd is not None:
@@ -200,7 +203,8 @@ def execute_run(
             method.log(0.0, "make_room", detail)
         for detail in placed.hostile:
             method.log(0.0, "hostile", detail)
-        step_loop(sim, sc, method, perturbations, t0, rec, on_step)
+        sensor = Sensor(sc.sensing, step_s=sc.run.step_s, seed=spec.seed)
+        step_loop(sim, sc, method, perturbations, t0, rec, on_step, sensor)
     sim.check_outputs()
     return write_results(sc, spec, run_dir, method, perturbations, rec, wall_s=time.perf_counter() - wall0)
 

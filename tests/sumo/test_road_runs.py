@@ -46,10 +46,11 @@ def test_a_default_netconvert_net_merges_on_its_own_lane_centres(default_net, tm
 
 def test_a_scenario_that_contradicts_the_net_is_refused_before_sumo(default_net, tmp_path, capsys):
     scen = tmp_path / "mine.toml"
-    scen.write_text(f'[road]\nnet_file = "{default_net}"\nmain_lane_y_m = 0.0\nramp_lane_y_m = -3.5\n')
+    # the world y of the lane centres (-1.75, -5.25): lane coordinates measure from the main lane
+    scen.write_text(f'[road]\nnet_file = "{default_net}"\nmain_lane_y_m = -1.75\nramp_lane_y_m = -5.25\n')
     assert main(["run", str(scen), "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "the scenario says 0 m but the net" in err[0] and "has -1.75 m" in err[0]
+    assert len(err) == 1 and "the scenario says -1.75 m but the net" in err[0] and "has 0 m" in err[0]
     assert not (tmp_path / "run").exists()
 
 
