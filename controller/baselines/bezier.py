@@ -22,20 +22,14 @@ from math import comb, factorial
 import numpy as np
 from scipy.interpolate import BPoly
 
-from controller.baselines.common import (
-    LaneChangeSpec,
-    Stopwatch,
-    Trajectory,
-    boundary_derivatives,
-    sample_times,
-    trajectory_from_curve,
-)
+from controller.baselines import common
+from controller.baselines.common import LaneChangeSpec, Stopwatch, Trajectory
 from controller.baselines.settings import BezierConfig
 
 
 def bezier_control_points(spec: LaneChangeSpec, *, degree: int) -> np.ndarray:
     """(degree+1, 2) control points matching the end derivatives up to order (degree-1)/2."""
-    start, end = boundary_derivatives(spec)
+    start, end = common.boundary_derivatives(spec)
     order = (degree - 1) // 2
     pts = np.empty((degree + 1, 2))
     for side, der, sign in ((slice(None), start, 1.0), (slice(None, None, -1), end, -1.0)):
@@ -56,5 +50,5 @@ def bezier_trajectory(spec: LaneChangeSpec, *, config: BezierConfig | None = Non
         pts = bezier_control_points(spec, degree=cfg.degree)
         # scipy's BPoly coefficients are exactly Bezier control points on [0, T].
         curve = BPoly(pts[:, None, :], [0.0, spec.duration_s])
-    t = sample_times(spec.duration_s, step_s=step_s)
-    return trajectory_from_curve("bezier", t, curve, solve_time_s=sw.elapsed_s)
+    t = common.sample_times(spec.duration_s, step_s=step_s)
+    return common.trajectory_from_curve("bezier", t, curve, solve_time_s=sw.elapsed_s)

@@ -19,14 +19,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import BSpline
 
-from controller.baselines.common import (
-    LaneChangeSpec,
-    Stopwatch,
-    Trajectory,
-    boundary_derivatives,
-    sample_times,
-    trajectory_from_curve,
-)
+from controller.baselines import common
+from controller.baselines.common import LaneChangeSpec, Stopwatch, Trajectory
 from controller.baselines.settings import BSplineConfig
 
 
@@ -41,7 +35,7 @@ def bspline_control_points(spec: LaneChangeSpec, *, knots: np.ndarray, degree: i
     basis = BSpline(knots, np.eye(n), degree)  # column i = i-th basis function
     rows = [basis.derivative(j)(at) if j else basis(at) for at in (0.0, spec.duration_s) for j in range(3)]
     a_eq = np.vstack(rows)  # (6, n)
-    start, end = boundary_derivatives(spec)
+    start, end = common.boundary_derivatives(spec)
     b_eq = np.vstack([start, end])  # (6, 2), same row order as a_eq
     d2 = np.diff(np.eye(n), n=2, axis=0)  # second differences of the control polygon
     kkt = np.block([[2.0 * d2.T @ d2, a_eq.T], [a_eq, np.zeros((6, 6))]])
@@ -58,5 +52,5 @@ def bspline_trajectory(
         knots = clamped_knots(duration_s=spec.duration_s, degree=cfg.degree, num_control_points=cfg.num_control_points)
         ctrl = bspline_control_points(spec, knots=knots, degree=cfg.degree)
         curve = BSpline(knots, ctrl, cfg.degree)
-    t = sample_times(spec.duration_s, step_s=step_s)
-    return trajectory_from_curve("bspline", t, curve, solve_time_s=sw.elapsed_s)
+    t = common.sample_times(spec.duration_s, step_s=step_s)
+    return common.trajectory_from_curve("bspline", t, curve, solve_time_s=sw.elapsed_s)

@@ -31,19 +31,8 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-from controller.baselines.common import (
-    LaneChangeSpec,
-    Stopwatch,
-    Trajectory,
-    TrajectoryError,
-    bicycle_step_function,
-    nominal_inputs,
-    rollout_function,
-    sample_times,
-    start_state_vector,
-    terminal_state_vector,
-    trajectory_from_states,
-)
+from controller.baselines import common
+from controller.baselines.common import LaneChangeSpec, Stopwatch, Trajectory, TrajectoryError
 from controller.baselines.settings import MPCConfig
 
 
@@ -128,7 +117,7 @@ def _bounds(qp: _QP, spec: LaneChangeSpec) -> tuple[np.ndarray, np.ndarray]:
     lo[qp.nz :: 2], hi[qp.nz :: 2] = -lim.max_steer_rad, lim.max_steer_rad
     lo[qp.nz + 1 :: 2], hi[qp.nz + 1 :: 2] = -lim.max_decel_mps2, lim.max_accel_mps2
     last = slice(4 * (n - 1), 4 * n)
-    lo[last] = hi[last] = terminal_state_vector(spec)
+    lo[last] = hi[last] = common.terminal_state_vector(spec)
     lo[-2:] = hi[-2:] = 0.0  # last input straight, constant speed: eq. 7's zero end accelerations
     return lo, hi
 
@@ -143,20 +132,20 @@ def _variable_scale(qp: _QP, cfg: MPCConfig) -> np.ndarray:
 def mpc_trajectory(spec: LaneChangeSpec, *, config: MPCConfig | None = None, step_s: float = 0.05) -> Trajectory:
     """Solve the LTV-MPC lane change; inputs are held for ``step_s`` (dt = T/N exactly)."""
     cfg = config or MPCConfig()
-    t = sample_times(spec.duration_s, step_s=step_s)
+    t = common.sample_times(spec.duration_s, step_s=step_s)
     n, dt = len(t) - 1, float(t[1] - t[0])
     with Stopwatch() as sw:
-        step = bicycle_step_function(wheelbase_m=spec.wheelbase_m, step_s=dt)
+        step = common.bicycle_step_function(wheelbase_m=spec.wheelbase_m, step_s=dt)
         lin = _linearisation(step, n)
-        roll = rollout_function(step, n)
+        roll = common.rollout_function(step, n)
         qp = _QP(n)
         p_upper, q_abs = _cost(qp, spec, cfg, dt)
         p_full = p_upper + sp.triu(p_upper, k=1).T
         lo, hi = _bounds(qp, spec)
         d = _variable_scale(qp, cfg)
         p_scaled = sp.triu(sp.diags(d) @ p_full @ sp.diags(d), format="csc")
-        z0 = start_state_vector(spec)
-        u_ref = nominal_inputs(spec, n)
+        z0 = common.start_state_vector(spec)
+        u_ref = common.nominal_inputs(spec, n)
         dual = None
         for iteration in range(1, cfg.max_iterations + 1):
             z_ref = roll(z0, u_ref)
@@ -185,6 +174,6 @@ def mpc_trajectory(spec: LaneChangeSpec, *, config: MPCConfig | None = None, ste
         else:
             raise TrajectoryError(f"mpc: linearisation did not converge in {cfg.max_iterations} iterations")
         states = roll(z0, u_ref)
-    return trajectory_from_states(
+    return common.trajectory_from_states(
         "mpc", t, states, u_ref, solve_time_s=sw.elapsed_s, status=f"solved in {iteration} QPs"
     )

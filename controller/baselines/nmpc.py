@@ -24,19 +24,8 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from controller.baselines.common import (
-    LaneChangeSpec,
-    Stopwatch,
-    Trajectory,
-    TrajectoryError,
-    bicycle_step_function,
-    nominal_inputs,
-    rollout_function,
-    sample_times,
-    start_state_vector,
-    terminal_state_vector,
-    trajectory_from_states,
-)
+from controller.baselines import common
+from controller.baselines.common import LaneChangeSpec, Stopwatch, Trajectory, TrajectoryError
 from controller.baselines.settings import NMPCConfig
 
 
@@ -52,8 +41,8 @@ class NMPCProblem:
     def __init__(self, *, wheelbase_m: float, n_steps: int, step_s: float, config: NMPCConfig | None = None) -> None:
         cfg = config or NMPCConfig()
         self.wheelbase_m, self.n_steps, self.step_s = wheelbase_m, n_steps, step_s
-        self._step = bicycle_step_function(wheelbase_m=wheelbase_m, step_s=step_s)
-        self._roll = rollout_function(self._step, n_steps)  # initial guesses
+        self._step = common.bicycle_step_function(wheelbase_m=wheelbase_m, step_s=step_s)
+        self._roll = common.rollout_function(self._step, n_steps)  # initial guesses
         n, dt = n_steps, step_s
         z = ca.SX.sym("z", 4, n + 1)
         u = ca.SX.sym("u", 2, n)
@@ -84,8 +73,8 @@ class NMPCProblem:
         lim, n = spec.limits, self.n_steps
         z_lo = np.tile([-np.inf, -np.inf, -np.inf, lim.min_speed_mps], (n + 1, 1))
         z_hi = np.tile([np.inf, np.inf, np.inf, lim.max_speed_mps], (n + 1, 1))
-        z_lo[0] = z_hi[0] = start_state_vector(spec)
-        z_lo[-1] = z_hi[-1] = terminal_state_vector(spec)
+        z_lo[0] = z_hi[0] = common.start_state_vector(spec)
+        z_lo[-1] = z_hi[-1] = common.terminal_state_vector(spec)
         u_lo = np.tile([-lim.max_steer_rad, -lim.max_decel_mps2], (n, 1))
         u_hi = np.tile([lim.max_steer_rad, lim.max_accel_mps2], (n, 1))
         u_lo[-1] = u_hi[-1] = 0.0  # end straight at constant speed (eq. 7's zero end accelerations)
@@ -104,8 +93,8 @@ class NMPCProblem:
         if abs(spec.duration_s - n * self.step_s) > 1e-9 * spec.duration_s or spec.wheelbase_m != self.wheelbase_m:
             raise ValueError("nmpc: spec does not match the problem's horizon or wheelbase")
         with Stopwatch() as sw:
-            guess_u = nominal_inputs(spec, n)
-            guess_z = self._roll(start_state_vector(spec), guess_u)
+            guess_u = common.nominal_inputs(spec, n)
+            guess_z = self._roll(common.start_state_vector(spec), guess_u)
             res = self._solver(
                 x0=np.concatenate([guess_z.ravel(), guess_u.ravel()]),
                 p=[spec.start.steer_rad, spec.start.accel_mps2],
@@ -118,7 +107,7 @@ class NMPCProblem:
         states = w[: 4 * (n + 1)].reshape(n + 1, 4)
         inputs = w[4 * (n + 1) :].reshape(n, 2)
         t = np.linspace(0.0, spec.duration_s, n + 1)
-        return trajectory_from_states(
+        return common.trajectory_from_states(
             "nmpc", t, states, inputs, solve_time_s=sw.elapsed_s,
             status=f"{stats['return_status']} in {stats['iter_count']} iterations",
         )  # fmt: skip
@@ -129,7 +118,7 @@ def nmpc_trajectory(spec: LaneChangeSpec, *, config: NMPCConfig | None = None, s
 
     ``solve_time_s`` covers both: building the NLP and IPOPT's solve.
     """
-    n = len(sample_times(spec.duration_s, step_s=step_s)) - 1
+    n = len(common.sample_times(spec.duration_s, step_s=step_s)) - 1
     with Stopwatch() as sw:
         traj = NMPCProblem(wheelbase_m=spec.wheelbase_m, n_steps=n, step_s=spec.duration_s / n, config=config).solve(
             spec

@@ -136,25 +136,18 @@ def _check_picture(path: Path, run_dir: Path, at_s: float) -> np.ndarray:
     return img
 
 
+def _screenshot_args(recording: Path, shot: Path, at_s: float, out: Path) -> list[str]:
+    """`rampctl replay` arguments for a screenshot of the recording at `at_s`, the replay into `out`."""
+    size = f"{SIZE[0]}x{SIZE[1]}"
+    return ["replay", str(recording), "--screenshot", str(shot), "--at", str(at_s), "--size", size, "--out", str(out)]
+
+
 # -- the command under Xvfb -------------------------------------------------------------------
 @gui_test
 def test_replay_screenshot_and_same_trajectory(recording, at_s, tmp_path):
     before = _digest(recording)
     shot, out = tmp_path / "shot.png", tmp_path / "replay"
-    proc = _gui_cli(
-        [
-            "replay",
-            str(recording),
-            "--screenshot",
-            str(shot),
-            "--at",
-            str(at_s),
-            "--size",
-            f"{SIZE[0]}x{SIZE[1]}",
-            "--out",
-            str(out),
-        ]
-    )
+    proc = _gui_cli(_screenshot_args(recording, shot, at_s, out))
     assert proc.returncode == 0, proc.stderr
     assert "replay matches the recording" in proc.stdout and "rampctl: warning" not in proc.stderr
     recorded = pd.read_parquet(recording / "steps.parquet")
@@ -192,21 +185,7 @@ def test_mismatch_is_a_warning_with_the_largest_deviation(recording, tmp_path):
 @gui_test
 def test_fcd_playback(recording, at_s, tmp_path):
     shot, out = tmp_path / "fcd.png", tmp_path / "played"
-    proc = _gui_cli(
-        [
-            "replay",
-            str(recording),
-            "--fcd",
-            "--screenshot",
-            str(shot),
-            "--at",
-            str(at_s),
-            "--size",
-            f"{SIZE[0]}x{SIZE[1]}",
-            "--out",
-            str(out),
-        ]
-    )
+    proc = _gui_cli([*_screenshot_args(recording, shot, at_s, out), "--fcd"])
     assert proc.returncode == 0, proc.stderr
     assert "replay matches the recording" in proc.stdout
     # every vehicle of the playback where the recording has it

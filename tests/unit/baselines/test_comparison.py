@@ -8,6 +8,7 @@ import pytest
 
 from controller.baselines.common import trajectory_profile
 from controller.baselines.compare import (
+    TABLE_COLUMNS,
     ComparisonConfig,
     build_trajectories,
     compare_trajectories,
@@ -16,17 +17,7 @@ from controller.baselines.compare import (
 )
 from controller.baselines.quintic import quintic_trajectory
 
-COLUMNS = [
-    "method",
-    "mean_abs_curvature_1pm",
-    "max_abs_curvature_1pm",
-    "curvature_sq_integral_1pm",
-    "max_lat_accel_mps2",
-    "max_jerk_mps3",
-    "length_m",
-    "duration_s",
-    "solve_time_s",
-]
+COLUMNS = ["method", *TABLE_COLUMNS]
 
 
 def _local_quartic_derivatives(v, t):
