@@ -409,8 +409,7 @@ def _check_consistency(sc: Scenario) -> None:
         raise InputError("planner.t_max_s: must be >= planner.t_min_s")
     if v.max_speed_mps < v.min_speed_mps:
         raise InputError("vehicle.max_speed_mps: must be >= vehicle.min_speed_mps")
-    if sc.av.start_x_m - sc.av.rv_gap_m < v.length_m:
-        raise InputError("av.rv_gap_m: puts the RV before the start of the ramp lane")
+    # the RV's place on the ramp lane is checked against the net (controller/run/spec.py)
     for key in ("start_speed_mps", "fv_speed_mps", "rv_speed_mps"):  # SUMO refuses to insert faster
         speed = getattr(sc.av, key)
         if speed > v.max_speed_mps:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from controller.config import Scenario
 from controller.domain.road import RoadGeometry
+from controller.domain.state import Lane
 from controller.errors import InputError
 from controller.methods.registry import check_method
 from controller.sumo.road import road_for
@@ -34,6 +35,7 @@ def check_distance(sc: Scenario, road: RoadGeometry, distance_m: float, *, key: 
             f"{key}: {distance_m:g} m puts the FV at x={x_fv:g} m, off the main lane [{lo:g}, {hi:g}] m "
             f"(distances {lo - x_av:g} to {hi - x_av:g} m)"
         )
+    _not_in_a_junction(road, Lane.MAIN, x_fv, key, "the FV")
 
 
 def check_start(sc: Scenario, road: RoadGeometry) -> None:
@@ -49,6 +51,18 @@ def check_start(sc: Scenario, road: RoadGeometry) -> None:
         raise InputError(
             f"av.rv_gap_m: {sc.av.rv_gap_m:g} m puts the RV at x={x_av - sc.av.rv_gap_m:g} m, before the start of "
             f"the ramp lane (x={road.ramp.start_x_m:g} m) on {road.net_file}"
+        )
+    _not_in_a_junction(road, Lane.RAMP, x_av - sc.av.rv_gap_m, "av.rv_gap_m", "the RV")
+    _not_in_a_junction(road, Lane.RAMP, x_av, "av.start_x_m", "the AV")
+
+
+def _not_in_a_junction(road: RoadGeometry, lane: Lane, x_m: float, key: str, who: str) -> None:
+    """SUMO places no vehicle on a junction-internal lane."""
+    inside = next((p for p in road.lane(lane).pieces if p.internal and p.start_x_m < x_m < p.end_x_m), None)
+    if inside is not None:
+        raise InputError(
+            f"{key}: puts {who} at x={x_m:g} m, inside junction lane {inside.lane_id} "
+            f"({inside.start_x_m:g} to {inside.end_x_m:g} m), where SUMO places no vehicle"
         )
 
 

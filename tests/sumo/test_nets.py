@@ -88,3 +88,21 @@ def test_a_users_plain_netconvert_net_works_by_naming_it(tmp_path):
     scenario.write_text('[road]\nnet_file = "my.net.xml"\n')
     out = tmp_path / "run"
     _check_run(out, _run(scenario, out, 5.0, 2))
+
+
+def test_the_rv_on_the_loops_approach_is_seen_along_the_ramp(root, tmp_path, capsys):
+    """80 m behind the AV the RV stands on the loop's approach, before the junction: it is
+    seen by its distance along the ramp, at the ramp lane's offset, and drives on into the
+    acceleration lane without a jump. 60 m behind, it would stand inside the junction."""
+    loop = root / "scenarios" / "nets" / "loop.toml"
+    out = tmp_path / "rv80"
+    _run(loop, out, 0.0, 1, "--set", "av.rv_gap_m=80", "--set", "run.warmup_s=15")
+    steps = pd.read_parquet(out / "steps.parquet").iloc[:50]
+    first_rv = next(v for ts in ET.parse(out / "fcd.xml").getroot() for v in ts if v.get("id") == "rv")
+    assert first_rv.get("lane") == "ramp_in_0"
+    advance = steps["rv_x_m"].diff().iloc[1:] / 0.1
+    assert ((advance - steps["rv_speed_mps"].iloc[1:]).abs() < 0.5).all()  # no jump at the junction
+    assert (steps["rv_y_m"] - steps["rv_y_m"].iloc[0]).abs().max() < 0.05
+    capsys.readouterr()
+    assert main(["run", str(loop), "--set", "av.rv_gap_m=60", "--out", str(tmp_path / "rv60")]) == 2
+    assert "inside junction lane :J1_0_0" in capsys.readouterr().err

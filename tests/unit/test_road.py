@@ -183,3 +183,10 @@ def test_any_net_file_is_a_road_or_one_input_error(tmp_path, text):
         return
     event("read")
     assert 0.0 < road.ramp_length_m < road.main_length_m and road.ramp_lane_y_m < road.main_lane_y_m
+
+
+def test_the_scenario_names_the_merge_by_lane(tmp_path):
+    named = road_for(load_scenario(scenario(tmp_path, NET, 'ramp_lane = "E0_0"\nmain_lane = "E0_1"')))
+    assert named == read_road(NET)
+    with pytest.raises(InputError, match=r"road.main_lane E1_0 is not on the edge of road.ramp_lane E0_0"):
+        road_for(load_scenario(scenario(tmp_path, NET, 'ramp_lane = "E0_0"\nmain_lane = "E1_0"')))
