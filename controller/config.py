@@ -300,9 +300,19 @@ def _set_dotted(raw: dict[str, Any], key: str, value: Any) -> None:
         if not isinstance(node.get(p), dict):
             raise InputError(f"unknown key '{key}'")
         node = node[p]
-    if parts[-1] not in node and not (len(parts) >= 2 and parts[-2] == "axes"):
+    if parts[-1] not in node and not (len(parts) >= 2 and parts[-2] == "axes") and not _is_field(parts):
         raise InputError(f"unknown key '{key}'")
     node[parts[-1]] = value
+
+
+def _is_field(parts: list[str]) -> bool:
+    """A key of the Scenario's dataclasses (one whose default is None is not in the TOML form)."""
+    cls: Any = Scenario
+    for p in parts:
+        if not (dataclasses.is_dataclass(cls) and p in {f.name for f in dataclasses.fields(cls)}):
+            return False
+        cls = get_type_hints(cls)[p]
+    return True
 
 
 def _coerce(key: str, tp: Any, value: Any, meta: dict[str, Any]) -> Any:
