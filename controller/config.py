@@ -109,15 +109,19 @@ class DecisionConfig:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Arrow-cluster sampling (eqs 5-7) and losses (eqs 8-11)."""
+    """Arrow-cluster sampling (eqs 5-7) and losses (eqs 8-11); docs/paper-mapping.md has the reasons."""
 
-    d_min_m: float = _f(30.0, 1.0, 1000.0)
-    d_max_m: float = _f(100.0, 1.0, 1000.0)
-    num_d: int = _f(20, 1, 400)  # M
-    t_min_s: float = _f(1.5, 0.1, 60.0)
-    t_max_s: float = _f(5.0, 0.1, 60.0)
-    num_t: int = _f(20, 1, 400)  # N
+    d_min_m: float = _f(10.0, 1.0, 1000.0)  # outer bounds of x_e; the kinematic band decides within them
+    d_max_m: float = _f(200.0, 1.0, 1000.0)
+    num_d: int = _f(20, 1, 400)  # M: end distances across the band
+    t_min_s: float = _f(3.0, 0.1, 60.0)  # durations: lane changes take 3-6 s in naturalistic data
+    t_max_s: float = _f(6.0, 0.1, 60.0)
+    num_t: int = _f(20, 1, 400)  # N: durations per end distance
+    band_step_s: float = _f(0.1, 0.001, 10.0)  # spacing of the dense durations the kinematic band is found on
     v_comfort_mps: float = _f(24.0, 0.0, 100.0)
+    xt_end_speed: str = _f(
+        "comfort", choices=("comfort", "free")
+    )  # x'(T): "comfort" eq. 7's v_comfort (plan's v_end_mps); "free" what x_e in T implies (minimum jerk)
     v_end_band_mps: float = _f(3.0, 0.0, 100.0)  # x-t end speed = v_comfort clamped to start speed +- this
     slow_speed_mps: float = _f(12.0, 0.0, 100.0)  # below this (or near the ramp end) the short cluster is tried too
     slow_d_min_m: float = _f(5.0, 1.0, 1000.0)  # the short cluster's end distances ...
@@ -126,15 +130,17 @@ class PlannerConfig:
     slow_v_end_band_mps: float = _f(5.0, 0.0, 100.0)  # a stopped AV may plan to reach 5 m/s
     risk_samples: int = _f(50, 2, 1000)
     replan_period_s: float = _f(0.1, 0.0, 100.0)
+    # weights: the nominal lane change (3.5 m in 4.5 s, 22 -> 24 m/s, V_des 26.4 m/s) is the stationary
+    # point of U_yx (in x_e) and of U_xt (along T), each equal to 1 there; see the TOML comments
     w_yx: float = _f(1.0, 0.0, 1e9)
     w_xt: float = _f(1.0, 0.0, 1e9)
-    w_risk: float = _f(10.0, 0.0, 1e9)
-    w_yx_1: float = _f(1.0, 0.0, 1e9)
-    w_yx_2: float = _f(100.0, 0.0, 1e9)
-    w_yx_3: float = _f(1000.0, 0.0, 1e9)
-    w_xt_1: float = _f(0.1, 0.0, 1e9)
-    w_xt_2: float = _f(1.0, 0.0, 1e9)
-    w_xt_3: float = _f(1.0, 0.0, 1e9)
+    w_risk: float = _f(456.0, 0.0, 1e9)
+    w_yx_1: float = _f(0.00763, 0.0, 1e9)  # per metre of arc length
+    w_yx_2: float = _f(694.0, 0.0, 1e9)
+    w_yx_3: float = _f(1.06e5, 0.0, 1e9)
+    w_xt_1: float = _f(0.0111, 0.0, 1e9)
+    w_xt_2: float = _f(0.281, 0.0, 1e9)
+    w_xt_3: float = _f(0.190, 0.0, 1e9)
     p1: float = _f(0.5, 0.0, 1e6)  # lateral weight in d_risk (1/m^2)
     p2: float = _f(0.02, 0.0, 1e6)  # longitudinal weight in d_risk (1/m^2)
     safety_gap_m: float = _f(2.0, 0.0, 100.0)  # bumper-to-bumper gap kept with lateral overlap

@@ -1,20 +1,31 @@
 """Arrow-cluster planner: double-sampled quintic candidates and their losses (eqs 5-11).
 
-Sampling (eqs 5-6): M = ``num_d`` end distances ``x_e = linspace(d_min, d_max, M)``
-(so the paper's step is d_s = (d_max - d_min)/(M - 1)) and N = ``num_t`` durations
-``T = linspace(T_min, T_max, N)`` (the paper's second ``t_s`` in eq. 6 is this time
-step, not the start time). Positions are relative to the start: x_e is a distance,
-T a duration.
+Sampling (eqs 5-6), fitted to the kinematics: a candidate is a pair (x_e(m), T(m, n)),
+an end distance and a duration the x-t quintic of eq. 7 can drive from the start
+state. For a duration T, x' and x'' of the x-t quintic are affine in x_e at every
+sample time, so the end distances that keep speed in [v_min, v_max] and acceleration
+in [-decel, accel] at the samples form one interval; it is found on the dense
+durations ``ClusterGrid.band_t_s`` (T_min..T_max every ``band_step_s``), within the
+outer bounds d_min..d_max of eq. 5. The M end distances are the bin centres of the
+union of these intervals; for each, the N durations run from the shortest to the
+longest dense duration that reaches it (the crossings interpolated linearly). So
+every candidate is a lane change a car can drive, both a fast one (accelerating,
+ending far ahead: the gap ahead of a main-lane vehicle) and a slow one (braking,
+ending short: the gap behind it), and the loss and the checks pick among them.
+Positions are relative to the start: x_e is a distance, T a duration. Nothing can be
+driven (no dense duration admits any x_e): the grid of eq. 6 as printed
+(:func:`controller.planning.plan.paper_grid`), and every candidate fails.
 
 Candidates (eq. 7): one y(x) quintic per m, from the state's (y_s, tan(phi),
 curvature) to (y_target, 0, 0) at x_e(m) (so w = y_target - y_s, which lets a
 replan mid-manoeuvre use the same code); one x(t) quintic per pair (m, n), from
-(0, v cos(phi), x'') to (x_e(m), v_comfort, 0) at T(n). A candidate is the pair
-(m, n): eq. 7 couples the samplings through the x-t end position x_e(m).
+(0, v cos(phi), x'') to (x_e(m), v_comfort, 0) at T(m, n).
 
-Losses, U_total (8) of U_yx (9), U_xt (10) and U_risk (11), in closed form:
-``U_yx = sum_r w_yx_r int_0^x_e (y^(r))^2 dx`` (r = 1, 2, 3), ``U_xt`` likewise with
-``int (x' - V_des)^2 dt = int x'^2 dt - 2 V_des x_e + V_des^2 T``, and
+Losses, U_total (8) of U_yx (9), U_xt (10) and U_risk (11):
+``U_yx = w_yx_1 S + w_yx_2 int_0^x_e y''^2 dx + w_yx_3 int_0^x_e y'''^2 dx`` with S the
+arc length int_0^x_e sqrt(1 + y'^2) dx (the paper's "length"; Gauss-Legendre, no closed
+form), the other two closed-form quadratic forms; ``U_xt`` likewise with
+``int (x' - V_des)^2 dt = int x'^2 dt - 2 V_des x_e + V_des^2 T``; and
 ``U_risk = sum_i 1 / (1 - exp(-d_i))`` with ``d_i = min_k p1 dy_ik^2 + p2 dx_ik^2``
 over ``risk_samples`` times ``t_k = T s_k`` (s_k uniform in [0, 1]) for every given
 obstacle i (the paper: RV without a time index and FV with one; here every
@@ -32,21 +43,21 @@ a bumper-to-bumper gap below ``safety_gap_m + safety_time_gap_s * v_behind``.
 Positions are front bumpers (SUMO's convention); the overlap test ignores the
 bodies' rotation, which the lateral margin covers (0.5 m: a 4.5 m body at 6 deg).
 
-Implementation: all M x N candidates at once, with everything that depends only
-on the configuration built in ``__init__``. The solves are linear in the boundary
-values, so each coefficient set is a fixed basis times the per-call values:
-``alpha = (y_s, y_t, y'_s, y''_s) . A`` and ``beta = (1, v0, v1, a0) . B``. Hence the
-closed-form losses are quadratic forms in those few values with precomputed
-matrices (U_yx: 4x4 per m, U_xt: 5x5 per (m, n), the velocity term included), and
-the samples x(t_k) are linear in x_e(m) (one matmul). y(x(t_k)) needs the powers
-of u = x/x_e and one batched matmul over m. Obstacles moving at constant velocity
-are affine in time, so their dx comes out of the same matmul. The sample
-arithmetic runs in ``sample_dtype`` (float32 by default: positions are relative to
-the start and resolve to < 0.1 mm; coefficients and losses stay float64) on
-preallocated buffers laid out (sample, n, m) so the reductions over the samples
-run on contiguous rows. One planner instance per thread (it owns the buffers).
-:mod:`controller.planner_reference` is a per-candidate loop over the same
-equations, used by the tests and the benchmark.
+Implementation: all M x N candidates at once, with everything that depends only on
+the configuration built in ``__init__``. The solves are linear in the boundary
+values: in normalised time s = t/T, ``beta = x_e E_p1 + T v0 E_v0 + T v1 E_v1 + T^2 a0 E_a0``
+(fixed unit solutions E), so at the fixed sample times ``x^(r)(s_k) = T^-r (x_e h_k +
+T g_k + T^2 g'_k)``: a (K, 3) matrix per call times three (M, N) columns per order, one
+matmul (the obstacles' constant-velocity motion, affine in t = T s_k, folds into the
+same product). The band is the same algebra on the dense durations. The y-x side
+depends on m only, as in the paper: ``alpha(m) = (y_s, y_t, x_e y'_s, x_e^2 y''_s) . E_y``
+in u = x/x_e; y(x(t_k)) needs the powers of u and one batched matmul over m. The
+sample arithmetic runs in ``sample_dtype`` (float32 by default: positions are relative
+to the start and resolve to < 0.1 mm; the band, the coefficients and the losses stay
+float64) on preallocated buffers laid out (sample, m, n), so the reductions over the
+samples run on contiguous rows and give the candidate table's order. One planner
+instance per thread (it owns the buffers). ``tests/oracles/planner_reference.py`` is
+a per-candidate loop over the same equations, used by the tests and the benchmark.
 """
 
 from __future__ import annotations
@@ -71,8 +82,10 @@ from controller.planning.plan import (
     Plan,
     QuinticTrajectory,
     gap_conflict,
+    paper_grid,
     remainder_is_safe,
     risk_term,
+    spread,
     x_limit_fails,
 )
 
@@ -90,24 +103,63 @@ __all__ = [
 ]
 
 _MOTION = ("speed", "accel", "curvature", "lat_accel")  # rows of the motion buffer, in REASONS order
+_F64 = NDArray[np.float64]
+_FAR = 1e300  # "unreachable" in the running bounds of the band (finite: it enters an interpolation)
 
 
-def _unit_basis(**nonzero: float) -> NDArray[np.float64]:
+def _unit_basis(**nonzero: float) -> _F64:
     """Normalised quintic coefficients for one unit boundary value (the solve is linear)."""
     args = dict(p0=0.0, v0=0.0, a0=0.0, p1=0.0, v1=0.0, a1=0.0, T=1.0) | nonzero
     return quintic.solve_unit(**args)
 
 
-def _quadratic_forms(basis: NDArray[np.float64], weights: NDArray[np.float64]) -> NDArray[np.float64]:
-    """G[..., i, j] = sum_r weights[r, ...] basis_i Q_r(1) basis_j, r = 1, 2, 3.
+def _yx_monomial_map(q: _F64, e_y: _F64, xe_pow: _F64) -> _F64:
+    """(16, 2 * 8) map from c (x) c, c = (y_s, y_t, y'_s, y''_s), to the coefficients of the powers
+    ``xe_pow`` of x_e in int y''^2 dx and int y'''^2 dx (eq. 9).
 
-    ``basis`` (V, ..., 6) holds normalised coefficients per boundary value; the
-    squared-derivative integral of ``sum_i c_i basis_i`` is then ``c^T G c``.
+    alpha = (y_s, y_t, x_e y'_s, x_e^2 y''_s) . E_y in u = x/x_e, and int_0^x_e (y^(r))^2 dx =
+    x_e^(1-2r) alpha^T Q_r(1) alpha: c_i c_j contributes (E_y Q_r E_y^T)_ij x_e^(p_i + p_j + 1 - 2r).
     """
-    q = np.stack([quintic.q_matrix(1.0, r) for r in (1, 2, 3)])
-    g = np.einsum("i...a,rab,j...b->r...ij", basis, q, basis)
-    forms: NDArray[np.float64] = np.einsum("r...,r...ij->...ij", weights, g)
-    return forms
+    p = (0, 0, 1, 2)
+    out = np.zeros((4, 4, 2, xe_pow.size))
+    for row, r in enumerate((2, 3)):
+        g = e_y @ q[r - 1] @ e_y.T
+        for i in range(4):
+            for j in range(4):
+                out[i, j, row, int(np.flatnonzero(xe_pow == p[i] + p[j] + 1 - 2 * r)[0])] += g[i, j]
+    return out.reshape(16, -1)
+
+
+def _xt_monomial_map(q: _F64, bases: tuple[_F64, _F64, _F64, _F64], w_xt: tuple[float, float, float]) -> _F64:
+    """The x-t side of eq. 10 and its coefficients as monomials x_e^q T^k (q = 0..2, k = -5..3).
+
+    With c = (1, v0, v1, a0, V_des): beta = x_e E_p1 + T (v0 E_v0 + v1 E_v1) + T^2 a0 E_a0 =
+    z . W with z = (x_e, T, T^2) and W linear in c, so each integral T^(1-2r) beta^T Q_r beta
+    (plus -2 V x_e + V^2 T for the first) has monomial coefficients quadratic in c, and each
+    coefficient b_j = beta_j / T^j linear in c. Returns the (30, 3 * 10 * 9) map from
+    (c (x) c, c) to the coefficients (q, row, k) of 10 rows: I_xt_1..3, U_xt, b_0..b_5.
+    """
+    e_p1, e_v0, e_v1, e_a0 = bases
+    w_of_c = np.zeros((5, 3, 6))  # W = sum_c c_c w_of_c[c]
+    w_of_c[0, 0], w_of_c[1, 1], w_of_c[2, 1], w_of_c[3, 2] = e_p1, e_v0, e_v1, e_a0
+    zq, zk = (1, 0, 0), (0, 1, 2)  # z_a = x_e^zq[a] T^zk[a]
+    quad = np.zeros((5, 5, 4, 3, 9))  # (c, d, row, q, k + 5)
+    for r in range(3):
+        g = np.einsum("cai,ij,dbj->cdab", w_of_c, q[r], w_of_c)
+        for a in range(3):
+            for b in range(3):
+                quad[:, :, r, zq[a] + zq[b], zk[a] + zk[b] + 1 - 2 * (r + 1) + 5] += g[:, :, a, b]
+    quad[0, 4, 0, 1, 5] -= 2.0  # -2 V x_e
+    quad[4, 4, 0, 0, 6] += 1.0  # V^2 T
+    quad[:, :, 3] = np.einsum("r,cdrqk->cdqk", np.asarray(w_xt), quad[:, :, :3])
+    lin = np.zeros((5, 6, 3, 9))  # (c, j, q, k + 5)
+    for a in range(3):
+        for j in range(6):
+            lin[:, j, zq[a], zk[a] - j + 5] += w_of_c[:, a, j]
+    out = np.zeros((30, 3, 10, 9))  # (c (x) c then c, q, row, k + 5)
+    out[:25, :, :4] = quad.reshape(25, 4, 3, 9).transpose(0, 2, 1, 3)
+    out[25:, :, 4:] = lin.transpose(0, 2, 1, 3)
+    return out.reshape(30, -1)
 
 
 class ArrowClusterPlanner:
@@ -123,9 +175,8 @@ class ArrowClusterPlanner:
         self._lo = np.array([bounds[r][0] for r in _MOTION])[:, None, None]
         self._hi = np.array([bounds[r][1] for r in _MOTION])[:, None, None]
         dt = self._dt = np.dtype(sample_dtype)
-        xe, T, s = g.x_end_m, g.t_end_s, g.s
-        M, N, K, P = xe.size, T.size, s.size, g.post_tau_s.size
-        self._shape = (M, N)
+        s = g.s
+        (M, N), K, P = g.shape, s.size, g.post_tau_s.size
         self._kx = kx = K + P  # x rows: the K samples, then P post-horizon samples
         # Risk metric p1 dy^2 + p2 dx^2 as scaled coordinates dx~^2 + dy~^2 (a zero
         # weight keeps scale 1 and drops the term; the gap tests use the same scale).
@@ -133,109 +184,106 @@ class ArrowClusterPlanner:
         sx = self._sx = math.sqrt(planner.p2) if self._use_x else 1.0
         sy = self._sy = math.sqrt(planner.p1) if self._use_y else 1.0
 
-        # --- coefficient bases (E_* = unit solutions of the normalised solve)
-        e_p0, e_p1 = _unit_basis(p0=1.0), _unit_basis(p1=1.0)
-        e_v0, e_a0, e_v1 = _unit_basis(v0=1.0), _unit_basis(a0=1.0), _unit_basis(v1=1.0)
-        # y-x in u = (x - x_s)/x_e, values (y_s, y_t, y'_s, y''_s): slope scales by x_e, curvature by x_e^2
-        a_basis = np.stack(
-            [np.broadcast_to(e_p0, (M, 6)), np.broadcast_to(e_p1, (M, 6)), xe[:, None] * e_v0, (xe**2)[:, None] * e_a0]
-        )  # (4, M, 6)
-        # x-t in s = t/T, values (1, v0, v1, a0): beta = x_e E_p1 + T v0 E_v0 + T v1 E_v1 + T^2 a0 E_a0
-        b_basis = np.stack(
-            [
-                np.broadcast_to(xe[:, None, None] * e_p1, (M, N, 6)),
-                np.broadcast_to(T[None, :, None] * e_v0, (M, N, 6)),
-                np.broadcast_to(T[None, :, None] * e_v1, (M, N, 6)),
-                np.broadcast_to((T**2)[None, :, None] * e_a0, (M, N, 6)),
-            ]
-        )  # (4, M, N, 6)
-        j = np.arange(6.0)
-        self._a_table = (a_basis * xe[:, None] ** -j).reshape(4, -1)  # un-normalised a(m) for the table
-        self._b_table = (b_basis * T[None, :, None] ** -j).reshape(4, -1)  # un-normalised b(m, n)
-
-        # --- losses (eqs 9-10) as quadratic forms: int_0^D (p^(r))^2 = D^(1-2r) beta^T Q_r(1) beta
-        r_pow = np.array([1.0, 3.0, 5.0])
-        w_yx = np.array([planner.w_yx_1, planner.w_yx_2, planner.w_yx_3])
-        self._g_yx = _quadratic_forms(a_basis, w_yx[:, None] / xe[None, :] ** r_pow[:, None]).reshape(M, 16)
-        w_xt = np.array([planner.w_xt_1, planner.w_xt_2, planner.w_xt_3])
-        w_xt_mn = np.broadcast_to((w_xt[:, None] / T[None, :] ** r_pow[:, None])[:, None, :], (3, M, N))
-        g_xt = np.zeros((M, N, 5, 5))
-        g_xt[..., :4, :4] = _quadratic_forms(b_basis, w_xt_mn)
-        # int (x' - V)^2 = int x'^2 - 2 V x_e + V^2 T: cross terms of (1, V), value 5 = V_des
-        g_xt[..., 0, 4] = g_xt[..., 4, 0] = -planner.w_xt_1 * xe[:, None]
-        g_xt[..., 4, 4] = planner.w_xt_1 * T[None, :]
-        self._g_xt = g_xt.reshape(M * N, 25)  # U = G . vec(c c^T)
-
-        # --- sample tables: x^(r)[k, n, m] = x_e[m] H_r[k, n] + F_r[k, n], F_r linear in (v0, v1, a0)
-        # (d^r/dt^r = T^-r d^r/ds^r); x in risk-scaled units with P post rows x_e + v1 tau_p.
+        # --- unit solutions: y-x in u = x/x_e with values (y_s, y_t, x_e y'_s, x_e^2 y''_s),
+        # x-t in s = t/T with values (x_e, T v0, T v1, T^2 a0)
+        e_p0, e_p1, e_v0, e_a0, e_v1 = (_unit_basis(**{k: 1.0}) for k in ("p0", "p1", "v0", "a0", "v1"))
+        self._e_y = np.stack([e_p0, e_p1, e_v0, e_a0])  # (4, 6)
+        # the end speed: "comfort" (eq. 7) v1 given; "free" v1 = 2 x_e/T - v0 - a0 T/6, the speed
+        # at which the minimum-jerk (quartic) profile covers x_e in T. v1 = (x_e/T, 1, T) . _v1_of
+        self._free_end = planner.xt_end_speed == "free"
+        if self._free_end:
+            e_p1, e_v0, e_a0, e_v1 = e_p1 + 2.0 * e_v1, e_v0 - e_v1, e_a0 - e_v1 / 6.0, np.zeros(6)
+        e_x = np.stack([e_p1, e_v0, e_v1, e_a0])  # (4, 6)
+        # d^r/ds^r of the four x-t solutions at the samples: tab[r, k, basis]
         pw = [np.stack([quintic.evaluate(np.eye(6)[i], s, order=r) for i in range(6)], axis=-1) for r in range(3)]
-        scale = [sx, 1.0, 1.0]
-        h_rows = [scale[r] * np.outer(pw[r] @ e_p1, T**-r) for r in range(3)]
-        f_rows = [
-            [scale[r] * np.outer(pw[r] @ e, T ** (p - r)) for r in range(3)]
-            for e, p in ((e_v0, 1), (e_v1, 1), (e_a0, 2))
-        ]
-        post_f = np.zeros((3, P, N))
-        post_f[1] = sx * g.post_tau_s[:, None]  # v1 tau_p
-        n_x = kx * N
-        # rows of the left factor: H, F (per call), t and 1 (obstacle motion, x part only)
-        self._lhs = np.zeros((4, n_x + 2 * K * N), dtype=dt)
-        self._lhs[0] = np.concatenate([h_rows[0].ravel(), np.full(P * N, sx), h_rows[1].ravel(), h_rows[2].ravel()])
-        self._pred_times = np.concatenate([np.outer(s, T), T[None, :] + g.post_tau_s[:, None]])  # (kx, N)
-        self._lhs[2, :n_x] = self._pred_times.ravel()
-        self._lhs[3, :n_x] = 1.0
-        self._f_tab = np.stack(
-            [
-                np.concatenate([f[0].ravel(), post_f[i].ravel(), f[1].ravel(), f[2].ravel()])
-                for i, f in enumerate(f_rows)
-            ]
-        ).astype(dt)
-        self._c_x = np.stack([xe, np.ones(M)]).astype(dt)  # (2, M): x_e H + F
-        self._c_u = np.stack([np.full(M, 1.0 / sx), 1.0 / (sx * xe)], axis=1).astype(dt)  # u = (H_0 + F_0/x_e)/s_x
-        # y~, y', y'' rows per m: alpha D_r scaled by (s_y, 1/x_e, 1/x_e^2), columns in the power
-        # order of the buffer, [u, u^2, u^3, u^4, u^5, 1]; linear in (y_s, y_t, y'_s, y''_s)
+        self._x_tab = np.stack([pw[r] @ e_x.T for r in range(3)])  # (3, K, 4)
+        self._x_mix = np.zeros((4, 3))  # (1, v0, v1, a0) -> per-call (h, g, g') columns, set in plan()
+
+        # --- the kinematic band: rows (order r, sample k) whose x^(r) depends on x_e
+        # (interior samples; x'' not at s = 1/2), over the dense durations T_j:
+        # x^(r)(s_k; T_j) = x_e H[row, j] + (v0, v1, a0) . F[:, row, j]; a bound b on x^(r) is the
+        # bound (b - F)/H on x_e, stored as b/H - (v0, v1, a0) . F/H
+        t_j = g.band_t_s
+        orders, ks = np.nonzero(np.abs(self._x_tab[1:, :, 0]) > 1e-12)
+        orders = orders + 1
+        expo = orders[:, None].astype(float)
+        tab = self._x_tab[orders, ks]  # (rows, 4)
+        h = tab[:, :1] * t_j[None, :] ** -expo
+        band_f = np.stack([tab[:, c, None] * t_j[None, :] ** (p - expo) for c, p in ((1, 1), (2, 1), (3, 2))])
+        speed = (vehicle.min_speed_mps, vehicle.max_speed_mps)
+        accel = (-vehicle.max_decel_mps2, vehicle.max_accel_mps2)
+        low = np.where(orders == 1, speed[0], accel[0])[:, None]
+        high = np.where(orders == 1, speed[1], accel[1])[:, None]
+        self._band_lo = np.where(h > 0, low, high) / h  # (rows, J): x_e's lower end from this bound ...
+        self._band_hi = np.where(h > 0, high, low) / h  # ... and its upper end
+        self._band_f = (band_f / h).reshape(3, -1)  # (3, rows * J)
+        self._band_rows = h.shape
+        self._frac_m = spread(0.0, 1.0, M)  # bin centres: x_e across the band, T across each x_e.s durations
+        self._frac_n = spread(0.0, 1.0, N)
+
+        # --- losses (eqs 9-10) in closed form: int_0^D (p^(r))^2 = D^(1-2r) beta^T Q_r(1) beta
+        q = np.stack([quintic.q_matrix(1.0, r) for r in (1, 2, 3)])  # (3, 6, 6)
+        self._arc_d1 = np.stack([quintic.evaluate(np.eye(6)[i], g.arc_u, order=1) for i in range(6)])  # (6, G)
+        self._w_yx = np.array([planner.w_yx_1, planner.w_yx_2, planner.w_yx_3])
+        self._xe_pow = np.arange(2.0, -6.0, -1.0)  # x_e^2 .. x_e^-5
+        self._yx_map = _yx_monomial_map(q, self._e_y, self._xe_pow)
+        self._xt_map = _xt_monomial_map(q, (e_p1, e_v0, e_v1, e_a0), (planner.w_xt_1, planner.w_xt_2, planner.w_xt_3))
+        # y~, y', y'' rows per m from alpha: alpha D_r scaled by (s_y, 1/x_e, 1/x_e^2), columns in the
+        # power order of the buffer, [u, u^2, u^3, u^4, u^5, 1]
         perm = [1, 2, 3, 4, 5, 0]
         d_cat = np.stack([quintic.derivative_matrix(r)[:, perm] for r in range(3)])  # (3, 6, 6)
-        y_scale = np.stack([np.full(M, sy), 1.0 / xe, 1.0 / xe**2], axis=1)  # (M, 3)
-        self._y_tab = (np.einsum("vmi,rij->vmrj", a_basis, d_cat) * y_scale[None, :, :, None]).reshape(4, -1).astype(dt)
+        d_cat[0] *= sy
+        self._d_flat = d_cat.transpose(1, 0, 2).reshape(6, 18)
 
-        # --- buffers, sample layout (k, n, m). Buffers that are dead by the time the next
-        # stage starts are reused (the working set then stays near the L2 cache size):
+        # --- buffers, sample layout (k, m, n) = (k, candidate). Buffers that are dead by the time
+        # the next stage starts are reused (the working set stays near the L2 cache size):
         # pow (u powers) -> mot (motion) -> dx (obstacles), y_mk (y per m) -> q, r, t -> -t_gap v,
         # kin (x', x'', y', y'') -> dy (obstacles).
-        E = K * N * M
-        # x' and x'' at the samples; x~ itself is only needed against obstacles, where it
-        # comes out of the obstacle matmul (rows [:n_x] of the left factor)
-        self._n_x = n_x
-        self._kin = np.empty((4, K, N, M), dtype=dt)  # x', x'', y', y'' (contiguous: reused for dy)
+        C = M * N
+        E = K * C
+        self._lhs = np.empty((3, K, 3), dtype=dt)  # per order: (h, g, g') at the samples
+        self._rhs_d = np.empty((2, 3, M, N), dtype=dt)  # x': (x_e/T, 1, T); x'': (x_e/T^2, 1/T, 1)
+        self._rhs_d[0, 1] = self._rhs_d[1, 2] = 1.0
+        self._rhs_o = np.empty((5, M, N), dtype=dt)  # x and the obstacles: (x_e, T, T^2, 1, x_e/T)
+        self._rhs_o[3] = 1.0
+        self._rhs_u = np.empty((M, 3, N), dtype=dt)  # u = x/x_e: (1, T/x_e, T^2/x_e)
+        self._rhs_u[:, 0] = 1.0
+        self._kin = np.empty((4, K, M, N), dtype=dt)  # x', x'', y', y'' (contiguous: reused for dy)
         self._xd_xdd, self._yd = self._kin[:2], self._kin[2:]
-        self._pow = np.empty((6, M, K * N), dtype=dt)  # u^1..u^5, 1
+        self._pow = np.empty((6, M, K * N), dtype=dt)  # u^1..u^5, 1 per m over (k, n)
         self._pow[5] = 1.0
-        self._mot = self._pow[:4].reshape(4, K, N, M)  # rows of _MOTION: v, a_t, kappa, a_lat
+        self._mot = self._pow[:4].reshape(4, K, M, N)  # rows of _MOTION: v, a_t, kappa, a_lat
         self._y_mk = np.empty((M, 3, K * N), dtype=dt)
         flat = self._y_mk.reshape(-1)
-        self._q, self._r, self._t = (flat[i * E : (i + 1) * E].reshape(K, N, M) for i in range(3))
-        self._neg_tv = flat[: kx * N * M].reshape(kx, N, M)  # -s_x t_gap v_AV (after the motion stage)
-        self._ys = np.empty((kx, N, M), dtype=dt)  # y~, post rows = y_target
+        self._q_buf, self._r_buf, self._t_buf = (flat[i * E : (i + 1) * E].reshape(K, M, N) for i in range(3))
+        self._neg_tv = flat[: kx * C].reshape(kx, M, N)  # -s_x t_gap v_AV (after the motion stage)
+        self._ys = np.empty((kx, M, N), dtype=dt)  # y~, post rows = y_target
+        self._pred_t = np.empty((kx, M, N))  # prediction times t_k = T s_k, then T + tau_p
+        self._t_pow = np.ones((M, 9, N))  # T^-5 .. T^3 per candidate (float64, the losses)
+        # obstacle rows: dx~ + rear~ = lhs . (x_e, T, T^2, 1); the obstacle's speed enters
+        # column 1 (times -s_x t/T) and its start gap column 3
+        self._t_over_T = np.concatenate([-sx * s, np.full(P, -sx)])
+        self._tau_col = np.concatenate([np.zeros(K), -sx * g.post_tau_s])
+        self._lhs_base = np.zeros((kx, 5))
+        self._lhs_base[K:, 0] = sx
 
-        self._fails = np.empty((len(REASONS), N, M), dtype=bool)  # REASONS[1:] rows, then "ok" = True
+        self._fails = np.empty((len(REASONS), M, N), dtype=bool)  # REASONS[1:] rows, then "ok" = True
         self._fails[-1] = True
-        self._fail_tmp = np.empty((4, N, M), dtype=bool)
+        self._fail_tmp = np.empty((4, M, N), dtype=bool)
         self._code_of_row = np.array(list(range(1, len(REASONS))) + [0], dtype=np.int8)
         self._obs_cap = 0
         self._grow(3)  # FV, RV and the ramp leader; more obstacles reallocate
         mi, ni = np.meshgrid(np.arange(M), np.arange(N), indexing="ij")
         self._m_idx, self._n_idx = mi.ravel(), ni.ravel()
-        self._xe_col, self._t_col = xe[mi].ravel(), T[ni].ravel()
-        for a in (self._m_idx, self._n_idx, self._xe_col, self._t_col):
+        for a in (self._m_idx, self._n_idx):
             a.setflags(write=False)
 
     def _grow(self, count: int) -> None:
         """(Re)allocate the per-obstacle buffers for at least ``count`` obstacles."""
         if count <= self._obs_cap:
             return
-        _, N, M = self._ys.shape
-        shape = (count, self._kx, N, M)
+        _, M, N = self._ys.shape
+        shape = (count, self._kx, M, N)
         # dx and dy reuse the memory of u^1..u^5 / the motion rows (the row of ones stays) and
         # of the kinematics, free by then, unless there are too many obstacles
         size = math.prod(shape)
@@ -244,8 +292,7 @@ class ArrowClusterPlanner:
             for spare in (self._pow[:5].reshape(-1), self._kin.reshape(-1))
         )
         self._b1, self._b2 = (np.empty(shape, dtype=bool) for _ in range(2))
-        self._obs_rhs = np.empty((count, 4, M), dtype=self._dt)  # (x_e, 1, -vx~, rear~ - x~0) per obstacle
-        self._obs_rhs[:, :2] = self._c_x
+        self._obs_lhs = np.empty((count, self._kx, 5), dtype=self._dt)
         self._obs_cap = count
 
     def plan(
@@ -260,7 +307,7 @@ class ArrowClusterPlanner:
         v_end_mps: float | None = None,
         clear_y_m: float | None = None,
     ) -> Plan:
-        """Build, score and check all M x N candidates from ``start``; pick the cheapest feasible.
+        """Sample, build, score and check all M x N candidates from ``start``; pick the cheapest feasible.
 
         ``x_limit_m``: absolute x the manoeuvre must end by (x_s + x_e <= x_limit; ``inf``: no limit).
         ``clear_y_m``: when given, a candidate need not end by ``x_limit_m``; it must only
@@ -285,50 +332,75 @@ class ArrowClusterPlanner:
         )
         if not all(math.isfinite(v) for v in vals) or math.isnan(x_limit_m):
             raise ValueError("plan: start state and arguments must be finite (x_limit_m may be inf)")
-        cfg, dt = self.cfg, self._dt
-        M, N = self._shape
-        K = self._q.shape[0]
-        c_y: tuple[float, ...] = yx_start(start, wheelbase_m=self.vehicle.wheelbase_m)
-        c_y = (c_y[0], y_target_m, c_y[1], c_y[2])  # (y_s, y_t, y'_s, y''_s)
+        dt = self._dt
+        M, N = self.grid.shape
+        K = self._q_buf.shape[0]
+        y_s, yp_s, ypp_s = yx_start(start, wheelbase_m=self.vehicle.wheelbase_m)
         _, v0, a0 = xt_start(start, wheelbase_m=self.vehicle.wheelbase_m)
-        c_x = (1.0, v0, v1, a0, desired_speed_mps)  # (1, v0, v1, a0, V_des)
-        self._neg_tv_post = -self._sx * cfg.safety_time_gap_s * v1  # post-horizon rows drive at v1
 
-        # samples: x', x'' (k, n, m); u = x / x_e (m, k n) and its powers; y~, y', y''
-        np.matmul(np.array(c_x[1:4], dtype=dt), self._f_tab, out=self._lhs[1])
-        np.matmul(self._lhs[:2, self._n_x :].T, self._c_x, out=self._xd_xdd.reshape(-1, M))
+        # 1. sample: x_e (M,), T (M, N); their powers
+        x_e, t_e = self._sample(v0, a0, v1)
+        xp = x_e[:, None] ** self._xe_pow  # (M, 8): x_e^2 .. x_e^-5
+        tp = self._t_pow  # (M, 9, N): T^-5 .. T^3
+        tp[:, 6] = t_e
+        np.multiply(t_e, t_e, out=tp[:, 7])
+        np.multiply(tp[:, 7], t_e, out=tp[:, 8])
+        np.divide(1.0, t_e, out=tp[:, 4])
+        for k in (3, 2, 1, 0):
+            np.multiply(tp[:, k + 1], tp[:, 4], out=tp[:, k])
+        xe_c, inv_xe = xp[:, 1:2], xp[:, 3:4]
+        # 2. build: x' and x'' (k, m, n); u = x/x_e (m, k, n) and its powers; y~, y', y'' per m
+        mix = self._x_mix
+        mix[0, 0], mix[1, 1], mix[2, 1], mix[3, 2] = 1.0, v0, v1, a0
+        np.matmul(self._x_tab, mix, out=self._lhs)
+        rd, ro, ru = self._rhs_d, self._rhs_o, self._rhs_u
+        np.multiply(xe_c, tp[:, 4], out=rd[0, 0])
+        np.copyto(ro[4], rd[0, 0])
+        np.copyto(rd[0, 2], t_e)
+        np.multiply(xe_c, tp[:, 3], out=rd[1, 0])
+        np.copyto(rd[1, 1], tp[:, 4])
+        np.copyto(ro[0], xe_c)
+        np.copyto(ro[1:3], tp[:, 6:8].transpose(1, 0, 2))
+        np.multiply(tp[:, 6:8], inv_xe[:, :, None], out=ru[:, 1:])
+        np.matmul(self._lhs[1:], rd.reshape(2, 3, M * N), out=self._xd_xdd.reshape(2, K, M * N))
         p = self._pow
-        np.matmul(self._c_u, self._lhs[:2, : K * N], out=p[0])
+        np.matmul(self._lhs[0], ru, out=p[0].reshape(M, K, N))
         np.multiply(p[0], p[0], out=p[1])
         np.multiply(p[1], p[0:2], out=p[2:4])  # u^3, u^4
         np.multiply(p[3], p[0], out=p[4])
-        a3 = np.dot(np.array(c_y, dtype=dt), self._y_tab).reshape(M, 3, 6)
+        c_y = np.array([[y_s, y_target_m, 0.0, 0.0], [0.0, 0.0, yp_s, 0.0], [0.0, 0.0, 0.0, ypp_s]])
+        alpha = xp[:, 2::-1] @ (c_y @ self._e_y)  # (M, 6) normalised in u: (1, x_e, x_e^2) times the values
+        a3 = ((alpha @ self._d_flat).reshape(M, 3, 6) * xp[:, 2:5, None]).astype(dt)
         np.matmul(a3, p.transpose(1, 0, 2), out=self._y_mk)
         y_mk = self._y_mk.reshape(M, 3, K, N)
-        np.copyto(self._ys[:K], y_mk[:, 0].transpose(1, 2, 0))
-        np.copyto(self._yd, y_mk[:, 1:].transpose(1, 2, 3, 0))
+        np.copyto(self._ys[:K], y_mk[:, 0].transpose(1, 0, 2))
+        np.copyto(self._yd, y_mk[:, 1:].transpose(1, 2, 0, 3))
         self._ys[K:] = self._sy * y_target_m
 
+        # 4. check (motion and traffic; the risk distances come out of the traffic stage)
         mot_max, mot_min = self._motion()
-        collision, d_min = self._traffic(start, obstacles)
+        v1_of = (2.0, -v0, -a0 / 6.0) if self._free_end else (0.0, v1, 0.0)
+        v_end = v1_of[0] * (xe_c * tp[:, 4]) + v1_of[1] + v1_of[2] * t_e  # (M, N)
+        collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of)
 
-        # losses: closed-form quadratic forms (float64), (M, N)
-        cy, cx = np.asarray(c_y), np.asarray(c_x)
-        u_yx = self._g_yx @ (cy[:, None] * cy).ravel()
-        u_xt = (self._g_xt @ (cx[:, None] * cx).ravel()).reshape(M, N)
-        u_risk = risk_term(d_min.astype(float)).sum(axis=0).T if d_min is not None else np.zeros((M, N))
+        # 3. score: closed forms and the arc length (float64)
+        a_coef = alpha * xp[:, 2:]  # alpha_j / x_e^j
+        i_yx = self._yx_integrals(alpha, x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
+        u_yx = self._w_yx @ i_yx
+        i_xt, u_xt, b_coef = self._xt_integrals(xp, v0, v1, a0, desired_speed_mps)
+        u_risk = risk_term(d_min.astype(float)).sum(axis=0) if d_min is not None else np.zeros((M, N))
 
         # one reason per candidate: the first failing row (REASONS order), "ok" when none
         fails = self._fails
-        fails[0] = x_limit_fails(
-            start, np.asarray(c_y), self._a_table, self.grid.x_end_m, x_limit_m=x_limit_m, clear_y_m=clear_y_m
-        )[None, :]
+        fails[0] = x_limit_fails(start, a_coef, x_e, y_target_m=y_target_m, x_limit_m=x_limit_m, clear_y_m=clear_y_m)[
+            :, None
+        ]
         np.less(mot_min, self._lo, out=fails[1:5])
         np.greater(mot_max, self._hi, out=self._fail_tmp)
         fails[1:5] |= self._fail_tmp
         fails[5] = False if collision is None else collision
-        reason = self._code_of_row[fails.argmax(axis=0).T.ravel()]
-        return self._result(start, t_now_s, np.asarray(c_y), cx[:4], u_yx, u_xt, u_risk, reason, v1)
+        reason = self._code_of_row[fails.argmax(axis=0).ravel()]
+        return self._result(start, t_now_s, x_e, t_e, v_end, a_coef, b_coef, i_yx, i_xt, u_yx, u_xt, u_risk, reason)
 
     def is_safe(self, trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour]) -> bool:
         """Whether the rest of an accepted plan still keeps the collision rule (see
@@ -337,13 +409,56 @@ class ArrowClusterPlanner:
             trajectory, t_from_s=t_from_s, obstacles=obstacles, planner=self.cfg, vehicle=self.vehicle, grid=self.grid
         )
 
+    def _sample(self, v0: float, a0: float, v1: float) -> tuple[_F64, _F64]:
+        """Stage 1: x_e (M,) and T (M, N) in the kinematic band (module docstring)."""
+        cfg, t_j = self.cfg, self.grid.band_t_s
+        f = (np.array([v0, v1, a0]) @ self._band_f).reshape(self._band_rows)
+        lo = (self._band_lo - f).max(axis=0, initial=cfg.d_min_m)  # (J,) end distances duration T_j can drive
+        hi = (self._band_hi - f).min(axis=0, initial=cfg.d_max_m)
+        drivable = lo <= hi
+        if not drivable.all():
+            if not drivable.any():
+                return paper_grid(cfg)
+            lo, hi = np.where(drivable, lo, _FAR), np.where(drivable, hi, -_FAR)
+        # farthest end of any duration up to T_j, nearest end of any duration from T_j on
+        far = np.maximum.accumulate(hi)
+        near = np.minimum.accumulate(lo[::-1])[::-1]
+        x_e = near[0] + (far[-1] - near[0]) * self._frac_m
+        t_a = np.interp(x_e, far, t_j)  # the shortest duration that reaches x_e
+        t_b = np.interp(x_e, near, t_j)  # the longest that can stop short of it
+        return x_e, t_a[:, None] + (t_b - t_a)[:, None] * self._frac_n
+
+    def _yx_integrals(self, alpha: _F64, x_e: _F64, xp: _F64, c_y: _F64) -> _F64:
+        """(arc length, int y''^2 dx, int y'''^2 dx) per m, (3, M).
+
+        ``alpha`` (M, 6) normalised in u = x/x_e; ``c_y`` = (y_s, y_t, y'_s, y''_s). The two
+        squared-derivative integrals are x_e^(1-2r) v^T G_r v with v = (y_s, y_t, x_e y'_s,
+        x_e^2 y''_s): a Laurent polynomial in x_e whose coefficients are quadratic in c_y.
+        """
+        slope = (alpha @ self._arc_d1) * xp[:, 3:4]  # y' at the quadrature nodes, (M, G)
+        arc = x_e * (np.sqrt(1.0 + slope * slope) @ self.grid.arc_w)
+        curv = (np.outer(c_y, c_y).ravel() @ self._yx_map).reshape(2, -1) @ xp.T  # (2, M)
+        return np.concatenate([arc[None], curv])
+
+    def _xt_integrals(self, xp: _F64, v0: float, v1: float, a0: float, v_des: float) -> tuple[_F64, _F64, _F64]:
+        """The three integrals of eq. 10 (3, M, N), U_xt (M, N) and the coefficients b (M*N, 6).
+
+        All are sums of monomials x_e^q T^k (:func:`_xt_monomial_map`): per m the coefficients,
+        then one batched matmul against the powers of T.
+        """
+        M, _, N = self._t_pow.shape
+        c = np.array([1.0, v0, v1, a0, v_des])
+        g = np.concatenate([np.outer(c, c).ravel(), c]) @ self._xt_map  # (3 * 10 * 9,) by x_e power
+        rows = (xp[:, 2::-1] @ g.reshape(3, 90)).reshape(M, 10, 9) @ self._t_pow  # (M, 10, N)
+        return rows[:, :3].transpose(1, 0, 2), rows[:, 3], rows[:, 4:].transpose(0, 2, 1).reshape(M * N, 6)
+
     def _motion(self) -> tuple[NDArray[np.floating[Any]], NDArray[np.floating[Any]]]:
         """Speed, tangential accel, curvature and lateral accel at the samples; max/min over them.
 
         The formulas of :func:`controller.domain.bicycle.motion_along_path`, in place.
         """
         yp, ypp = self._yd
-        q, r, t = self._q, self._r, self._t
+        q, r, t = self._q_buf, self._r_buf, self._t_buf
         v, at, kap, alat = self._mot
         np.multiply(yp, yp, out=q)
         q += 1.0
@@ -355,16 +470,24 @@ class ArrowClusterPlanner:
         np.multiply(t, kap, out=alat)
         np.multiply(alat, yp, out=t)
         at += t
-        return self._mot.max(axis=1), self._mot.min(axis=1)  # (4, N, M)
+        return self._mot.max(axis=1), self._mot.min(axis=1)  # (4, M, N)
 
     def _traffic(
-        self, start: VehicleState, obstacles: Sequence[Neighbour]
+        self,
+        start: VehicleState,
+        obstacles: Sequence[Neighbour],
+        t_e: _F64,
+        v_end: _F64,
+        v1_of: tuple[float, float, float],
     ) -> tuple[NDArray[np.bool_] | None, NDArray[np.floating[Any]] | None]:
-        """Collision flags (N, M) and risk distances d_i (O, N, M) against the predicted obstacles."""
+        """Collision flags (M, N) and risk distances d_i (O, M, N) against the predicted obstacles.
+
+        ``v_end`` (M, N): each candidate's end speed, ``v1_of`` its coefficients on (x_e/T, 1, T).
+        """
         n_obs = len(obstacles)
         if n_obs == 0:
             return None, None
-        K, N, M = self._q.shape
+        K, M, N = self._q_buf.shape
         kx, cfg, veh, dt = self._kx, self.cfg, self.vehicle, self._dt
         sx, sy, tg = self._sx, self._sy, cfg.safety_time_gap_s
         self._grow(n_obs)
@@ -378,7 +501,7 @@ class ArrowClusterPlanner:
             rear_o = sx * (o.length_m + cfg.safety_gap_m)
             rows.append(
                 (
-                    -sx * ob.speed_mps * math.cos(ob.heading_rad),
+                    ob.speed_mps * math.cos(ob.heading_rad),
                     rear_o - sx * (ob.x_m - start.x_m),
                     sy * ob.y_m,
                     sy * ob.speed_mps * math.sin(ob.heading_rad),
@@ -387,42 +510,54 @@ class ArrowClusterPlanner:
                     rear_o,
                 )
             )
-        par = np.array(rows)  # (n_obs, 7): -vx~, rear~ - x~0, y~0, vy~, hi, w~^2, rear~
+        par = np.array(rows)  # (n_obs, 7): vx, rear~ - x~0, y~0, vy~, hi, w~^2, rear~
         col = (n_obs, 1, 1, 1)
-        rhs = self._obs_rhs[:n_obs]
         w2, rear = par[:, 5].reshape(col).astype(dt), par[:, 6].reshape(col)
-        if cfg.prediction == "constant_velocity":  # affine in t: dxr = x_e H + F - vx~ t + (rear~ - x~0)
-            rhs[:, 2:] = par[:, :2, None]
-            lateral = par[:, 3].any()
+        base = self._lhs_base
+        base[:K, :3] = sx * self._lhs[0]
+        # the AV after T: x_e + v1 tau with v1 = (x_e/T, 1, T) . v1_of
+        tau = sx * self.grid.post_tau_s
+        base[K:, 1], base[K:, 3], base[K:, 4] = v1_of[2] * tau, v1_of[1] * tau, v1_of[0] * tau
+        lhs = self._obs_lhs[:n_obs]
+        lateral = bool(par[:, 3].any())
+        const_v = cfg.prediction == "constant_velocity"
+        if lateral or not const_v:
+            self._pred_t[:K] = self.grid.s[:, None, None] * t_e
+            self._pred_t[K:] = t_e + self.grid.post_tau_s[:, None, None]
+        if const_v:  # affine in t: dxr = lhs . (x_e, T, T^2, 1) with the obstacle's motion in lhs
+            vx = par[:, 0, None]
+            lhs[:] = base
+            lhs[:, :, 1] += vx * self._t_over_T
+            lhs[:, :, 3] += par[:, 1, None] + vx * self._tau_col
             y_obs = (
-                (par[:, 2:3, None] + par[:, 3:4, None] * self._pred_times)[..., None]
+                (par[:, 2:3, None, None] + par[:, 3:4, None, None] * self._pred_t)
                 if lateral
                 else par[:, 2].reshape(col)
             )
             hi, x_obs = par[:, 4].reshape(col), None
         else:
-            pred = predict(obstacles, self._pred_times, model=cfg.prediction)
-            rhs[:, 2] = 0.0
-            rhs[:, 3] = par[:, 6:7]
-            x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m[..., None]
-            hi = (sx * (front + tg * pred.speed_mps) + par[:, 6, None, None])[..., None]
+            pred = predict(obstacles, self._pred_t, model=cfg.prediction)
+            lhs[:] = base
+            lhs[:, :, 3] += par[:, 6, None]
+            x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m
+            hi = sx * (front + tg * pred.speed_mps) + par[:, 6, None, None, None]
 
         neg_tv = self._neg_tv  # -t_gap v_AV~; after this the motion buffer is free for dx
         np.multiply(self._mot[0], -sx * tg, out=neg_tv[:K])
-        neg_tv[K:] = self._neg_tv_post
+        neg_tv[K:] = -sx * tg * v_end
         dxr, dy = self._dx[:n_obs], self._dy[:n_obs]
         b1, b2 = self._b1[:n_obs], self._b2[:n_obs]
-        np.matmul(self._lhs[:, : kx * N].T, rhs, out=dxr.reshape(n_obs, kx * N, M))
+        np.matmul(lhs, self._rhs_o.reshape(5, M * N), out=dxr.reshape(n_obs, kx, M * N))
         if x_obs is not None:
-            dxr -= x_obs[..., None].astype(dt)
-        np.subtract(self._ys, y_obs.astype(dt), out=dy)
+            dxr -= x_obs.astype(dt)
+        np.subtract(self._ys, np.asarray(y_obs).astype(dt), out=dy)
         np.multiply(dy, dy, out=dy)  # dy~^2 from here on
         np.less(dy, w2, out=b1)
-        np.less(dxr, hi.astype(dt), out=b2)
+        np.less(dxr, np.asarray(hi).astype(dt), out=b2)
         b1 &= b2
         np.greater(dxr, neg_tv, out=b2)
         b1 &= b2
-        hit = b1.reshape(n_obs * kx, N * M).any(axis=0).reshape(N, M)
+        hit = b1.reshape(n_obs * kx, M * N).any(axis=0).reshape(M, N)
         # risk distance over the K samples only (the post rows serve the gap test), in place
         dx, dyk = dxr[:, :K], dy[:, :K]
         dx -= rear.astype(dt)
@@ -430,34 +565,39 @@ class ArrowClusterPlanner:
             np.multiply(dx, dx, out=dx)
             if self._use_y:
                 dx += dyk
-            return hit, dx.min(axis=1)  # (N, M), (n_obs, N, M)
+            return hit, dx.min(axis=1)  # (M, N), (n_obs, M, N)
         if self._use_y:
             return hit, dyk.min(axis=1)
-        return hit, np.zeros((n_obs, N, M), dtype=dt)  # p1 = p2 = 0: no distance information, d = 0
+        return hit, np.zeros((n_obs, M, N), dtype=dt)  # p1 = p2 = 0: no distance information, d = 0
 
     def _result(
         self,
         start: VehicleState,
         t_now_s: float,
-        c_y: NDArray[np.float64],
-        c_x: NDArray[np.float64],
-        u_yx: NDArray[np.float64],
-        u_xt: NDArray[np.float64],
-        u_risk: NDArray[np.float64],
+        x_e: _F64,
+        t_e: _F64,
+        v_end: _F64,
+        a_coef: _F64,
+        b_coef: _F64,
+        i_yx: _F64,
+        i_xt: _F64,
+        u_yx: _F64,
+        u_xt: _F64,
+        u_risk: _F64,
         reason: NDArray[np.int8],
-        v_end_mps: float,
     ) -> Plan:
         cfg = self.cfg
-        M, N = self._shape
+        M, N = self.grid.shape
         u_total = (cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
         feasible = reason == 0
-        a = (c_y @ self._a_table).reshape(M, 6)
-        b = (c_x @ self._b_table).reshape(M * N, 6)
+        per_m = {f"I_yx_{r + 1}": np.repeat(i_yx[r], N) for r in range(3)}
+        per_mn = {f"I_xt_{r + 1}": i_xt[r].ravel() for r in range(3)}
         table = CandidateTable(
             m=self._m_idx,
             n=self._n_idx,
-            x_end_m=self._xe_col,
-            t_end_s=self._t_col,
+            x_end_m=np.repeat(x_e, N),
+            t_end_s=t_e.ravel(),
+            v_end_mps=v_end.ravel(),
             U_yx=np.repeat(u_yx, N),
             U_xt=u_xt.ravel(),
             U_risk=u_risk.ravel(),
@@ -467,8 +607,10 @@ class ArrowClusterPlanner:
             shape=(M, N),
             x0_m=start.x_m,
             t0_s=t_now_s,
-            yx_coeffs=a,
-            xt_coeffs=b,
+            yx_coeffs=a_coef,
+            xt_coeffs=b_coef,
+            **per_m,
+            **per_mn,
         )
         reasons = dict(zip(REASONS, np.bincount(reason, minlength=len(REASONS)).tolist()))
         if reasons["ok"] == 0:
@@ -478,11 +620,11 @@ class ArrowClusterPlanner:
         traj = QuinticTrajectory(
             x0_m=start.x_m,
             t0_s=t_now_s,
-            a=a[m],
-            b=b[chosen],
-            x_end_m=float(self._xe_col[chosen]),
-            t_end_s=float(self._t_col[chosen]),
-            v_end_mps=v_end_mps,
+            a=a_coef[m],
+            b=b_coef[chosen],
+            x_end_m=float(x_e[m]),
+            t_end_s=float(t_e[m, n]),
+            v_end_mps=float(v_end[m, n]),
             wheelbase_m=self.vehicle.wheelbase_m,
         )
         return Plan(ok=True, chosen=chosen, trajectory=traj, candidates=table, reasons=reasons)

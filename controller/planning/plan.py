@@ -1,11 +1,12 @@
 """Result types of the arrow-cluster planner and what both implementations share.
 
-:class:`ClusterGrid` is the sampling of eqs 5-6 and the sample times;
-:func:`risk_term` the term of eq. 11; :class:`Plan` with its
-:class:`CandidateTable` and :class:`QuinticTrajectory` is what
-:meth:`controller.planning.arrow_cluster.ArrowClusterPlanner.plan` and
-:func:`controller.planner_reference.plan_reference` return;
-:func:`remainder_is_safe` re-checks an accepted plan against fresh predictions.
+:class:`ClusterGrid` is what the sampling of eqs 5-6 needs of the configuration (the
+sample times, the dense durations of the kinematic band, the arc-length quadrature);
+:func:`risk_term` the term of eq. 11; :class:`Plan` with its :class:`CandidateTable`
+and :class:`QuinticTrajectory` is what
+:meth:`controller.planning.arrow_cluster.ArrowClusterPlanner.plan` and the reference loop
+(``tests/oracles/planner_reference.py``) return; :func:`remainder_is_safe` re-checks
+an accepted plan against fresh predictions.
 """
 
 from __future__ import annotations
@@ -61,10 +62,10 @@ def gap_conflict(
 
 def x_limit_fails(
     start: VehicleState,
-    c_y: NDArray[np.float64],
-    a_table: NDArray[np.float64],
+    yx_coeffs: NDArray[np.float64],
     x_end_m: NDArray[np.float64],
     *,
+    y_target_m: float,
     x_limit_m: float,
     clear_y_m: float | None,
 ) -> NDArray[np.bool_]:
@@ -73,27 +74,35 @@ def x_limit_fails(
     Without ``clear_y_m``: the manoeuvre must end by ``x_limit_m`` (x_s + x_e <= x_limit).
     With it: the curve must have crossed ``clear_y_m`` toward its target at ``x_limit_m``
     (a ramp lane that ends only needs the AV's body to have left it, not to be on
-    the main-lane centre). ``a_table`` maps (y_s, y_t, y'_s, y''_s) to the (M, 6)
-    coefficients of y(x - x_s).
+    the main-lane centre). ``yx_coeffs`` (M, 6) are the coefficients of y(x - x_s).
     """
     room = x_limit_m - start.x_m
     late = x_end_m > room
     if clear_y_m is None or not late.any():
         return late
-    a = (np.asarray(c_y) @ a_table).reshape(x_end_m.size, 6)
-    y_at = quintic.evaluate(a, max(room, 0.0))
-    toward = 1.0 if c_y[1] >= c_y[0] else -1.0
+    y_at = quintic.evaluate(yx_coeffs, max(room, 0.0))
+    toward = 1.0 if y_target_m >= start.y_m else -1.0
     return late & (toward * (y_at - clear_y_m) < 0.0)
+
+
+ARC_LENGTH_NODES = 8  # Gauss-Legendre nodes of the arc length (eq. 9's "length"): error < 1e-7 (tests)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class ClusterGrid:
-    """The sampling of eqs 5-6 and the sample times, shared with the reference loop."""
+    """What the sampling (eqs 5-6) and the checks need of the configuration alone.
 
-    x_end_m: NDArray[np.float64]  # (M,) end distance x_e from the start
-    t_end_s: NDArray[np.float64]  # (N,) duration T
+    The candidates themselves depend on the start state (:func:`paper_grid` is the
+    state-free grid of eq. 6 as printed, used when nothing can be driven); both
+    implementations derive them from these tables.
+    """
+
+    shape: tuple[int, int]  # (M, N)
     s: NDArray[np.float64]  # (K,) normalised risk/feasibility sample times in [0, 1]
     post_tau_s: NDArray[np.float64]  # (P,) times after T of the post-horizon check
+    band_t_s: NDArray[np.float64]  # (J,) dense durations T_min..T_max of the kinematic band
+    arc_u: NDArray[np.float64]  # (G,) Gauss-Legendre nodes on [0, 1] (x = x_e u)
+    arc_w: NDArray[np.float64]  # (G,) their weights (sum 1)
 
     @classmethod
     def from_config(cls, cfg: PlannerConfig) -> ClusterGrid:
@@ -102,12 +111,41 @@ class ClusterGrid:
             if cfg.post_horizon_s > 0
             else np.zeros(0)
         )
+        span = cfg.t_max_s - cfg.t_min_s
+        num_band = max(2, math.ceil(span / cfg.band_step_s - 1e-9) + 1) if span > 0 else 1
+        nodes, weights = np.polynomial.legendre.leggauss(ARC_LENGTH_NODES)
         return cls(
-            x_end_m=np.linspace(cfg.d_min_m, cfg.d_max_m, cfg.num_d),
-            t_end_s=np.linspace(cfg.t_min_s, cfg.t_max_s, cfg.num_t),
+            shape=(cfg.num_d, cfg.num_t),
             s=np.linspace(0.0, 1.0, cfg.risk_samples),
             post_tau_s=post,
+            band_t_s=np.linspace(cfg.t_min_s, cfg.t_max_s, num_band),
+            arc_u=0.5 * (nodes + 1.0),
+            arc_w=0.5 * weights,
         )
+
+
+def paper_grid(cfg: PlannerConfig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Eq. 6 as printed: x_e = linspace(d_min, d_max, M) (M,), T = linspace(T_min, T_max, N) for every m (M, N).
+
+    The planner falls back to it when no duration of [T_min, T_max] admits any end
+    distance (the start state is outside what the x-t quintic can drive); every
+    candidate then fails, and the reasons say why.
+    """
+    x_e = np.linspace(cfg.d_min_m, cfg.d_max_m, cfg.num_d)
+    t_e = np.broadcast_to(np.linspace(cfg.t_min_s, cfg.t_max_s, cfg.num_t), (cfg.num_d, cfg.num_t)).copy()
+    return x_e, t_e
+
+
+def spread(lo: NDArray[np.float64] | float, hi: NDArray[np.float64] | float, count: int) -> NDArray[np.float64]:
+    """``count`` bin centres of [lo, hi] along a new last axis (the middle for ``count = 1``).
+
+    The candidates keep half a step inside the kinematic band: at its edges a limit holds
+    with equality, where float rounding alone would decide the check.
+    """
+    frac = (np.arange(count, dtype=float) + 0.5) / count
+    lo_a, hi_a = np.asarray(lo, dtype=float)[..., None], np.asarray(hi, dtype=float)[..., None]
+    out: NDArray[np.float64] = lo_a + (hi_a - lo_a) * frac
+    return out
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
@@ -169,12 +207,17 @@ class QuinticTrajectory:
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class CandidateTable:
-    """Every candidate of one plan, flattened row-major over (m, n): index = m * N + n."""
+    """Every candidate of one plan, flattened row-major over (m, n): index = m * N + n.
+
+    m indexes the end distance x_e(m), n the duration T(m, n): the durations a candidate
+    may take depend on its end distance (the kinematic band, eqs 5-6).
+    """
 
     m: NDArray[np.int64]
     n: NDArray[np.int64]
     x_end_m: NDArray[np.float64]
     t_end_s: NDArray[np.float64]
+    v_end_mps: NDArray[np.float64]  # x-t end speed x'(T), kept after T
     U_yx: NDArray[np.float64]
     U_xt: NDArray[np.float64]
     U_risk: NDArray[np.float64]
@@ -186,8 +229,29 @@ class CandidateTable:
     t0_s: float
     yx_coeffs: NDArray[np.float64] = field(repr=False)  # (M, 6) a(m), ascending in x - x0
     xt_coeffs: NDArray[np.float64] = field(repr=False)  # (M*N, 6) b(m, n), ascending in t - t0
+    # the unweighted integrals of eqs 9-10: U_yx = sum_r w_yx_r I_yx_r, U_xt = sum_r w_xt_r I_xt_r
+    I_yx_1: NDArray[np.float64] = field(repr=False)  # arc length of y(x) over [0, x_e] [m] ("length")
+    I_yx_2: NDArray[np.float64] = field(repr=False)  # int y''^2 dx [1/m] ("curvature")
+    I_yx_3: NDArray[np.float64] = field(repr=False)  # int y'''^2 dx [1/m^3] ("curvature variation")
+    I_xt_1: NDArray[np.float64] = field(repr=False)  # int (x' - V_des)^2 dt [m^2/s]
+    I_xt_2: NDArray[np.float64] = field(repr=False)  # int x''^2 dt [m^2/s^3]
+    I_xt_3: NDArray[np.float64] = field(repr=False)  # int x'''^2 dt [m^2/s^5]
 
-    COLUMNS = ("m", "n", "x_end_m", "t_end_s", "U_yx", "U_xt", "U_risk", "U_total", "feasible", "reason")
+    INTEGRALS = ("I_yx_1", "I_yx_2", "I_yx_3", "I_xt_1", "I_xt_2", "I_xt_3")
+    COLUMNS = (
+        "m",
+        "n",
+        "x_end_m",
+        "t_end_s",
+        "U_yx",
+        "U_xt",
+        "U_risk",
+        "U_total",
+        "feasible",
+        "reason",
+        "v_end_mps",
+        *INTEGRALS,
+    )
 
     def grid(self, name: str) -> NDArray[Any]:
         """A column as an (M, N) array (loss landscapes, Fig. 3)."""

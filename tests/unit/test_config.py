@@ -42,7 +42,7 @@ def test_every_key_in_paper_toml_is_a_known_field(paper_toml):
         ("demand.main_veh_per_h='many'", "demand.main_veh_per_h: expected a number"),
         ("demand.arrivals='bursty'", "demand.arrivals: must be one of"),
         ("planner.num_d=2.5", "planner.num_d: expected an integer"),
-        ("planner.d_max_m=10", "planner.d_max_m: must be >= planner.d_min_m"),
+        ("planner.d_max_m=5", "planner.d_max_m: must be >= planner.d_min_m"),
         ("sweep.distances_m=[-100]", "sweep.distances_m"),
         ("run.step_s=inf", "run.step_s: must be finite"),
     ],

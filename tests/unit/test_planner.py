@@ -1,4 +1,4 @@
-"""Arrow-cluster planner (eqs 5-11): boundary conditions, losses, feasibility, reference agreement."""
+"""Arrow-cluster planner (eqs 5-11): sampling, boundary conditions, losses, feasibility, reference agreement."""
 
 import dataclasses
 import math
@@ -10,17 +10,21 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from controller.config import PlannerConfig, VehicleConfig
+from controller.domain.bicycle import Limits, motion_along_path
 from controller.domain.state import Neighbour, VehicleState
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
 from controller.planning.arrow_cluster import REASONS, ArrowClusterPlanner, QuinticTrajectory
+from controller.planning.plan import paper_grid
 from tests.oracles.planner_reference import plan_reference
 
 VEH = VehicleConfig()
 SMALL = dataclasses.replace(PlannerConfig(), num_d=7, num_t=6, risk_samples=25, post_samples=4)
+FREE = dataclasses.replace(SMALL, xt_end_speed="free")
 V_DES = 26.4
 RAMP_START = VehicleState(x_m=40.0, y_m=-3.5, heading_rad=0.0, speed_mps=22.0)
 MIDWAY = VehicleState(x_m=70.0, y_m=-2.1, heading_rad=0.035, speed_mps=23.0, accel_mps2=0.6, steer_rad=-0.002)
+KINEMATIC = [REASONS.index(r) for r in ("speed", "accel", "curvature", "lat_accel")]
 
 
 def _nb(vid, lane, x, y, v, *, h=0.0, a=0.0, length=4.5):
@@ -32,6 +36,22 @@ TRAFFIC = (_nb("fv", 1, 85.0, 0.0, 22.0), _nb("rv", 0, 22.0, -3.5, 21.0), _nb("l
 
 def _kwargs(obstacles=(), **over):
     return dict(y_target_m=0.0, x_limit_m=180.0, obstacles=list(obstacles), desired_speed_mps=V_DES) | over
+
+
+def _dense_arc_length(a, x_e):
+    """int_0^x_e sqrt(1 + y'^2) dx of y(x) with coefficients ``a`` by adaptive quadrature."""
+    slope = np.polynomial.polynomial.polyder(a)
+    return quad(
+        lambda x: math.sqrt(1.0 + np.polynomial.polynomial.polyval(x, slope) ** 2),
+        0.0,
+        x_e,
+        epsabs=0,
+        epsrel=1e-13,
+        limit=200,
+    )[0]
+
+
+# --- sampling (eqs 5-6) ---------------------------------------------------------------------------
 
 
 def test_boundary_conditions_hold_for_every_candidate():
@@ -58,9 +78,104 @@ def test_boundary_conditions_hold_for_every_candidate():
     np.testing.assert_allclose(ev(b, T), xe, atol=1e-9)  # couples the samplings: end at x_e(m)
     np.testing.assert_allclose(ev(b, T, 1), PlannerConfig().v_comfort_mps, atol=1e-9)
     np.testing.assert_allclose(ev(b, T, 2), 0.0, atol=1e-9)
-    # eqs 5-6: linspace sampling, d_s = (d_max - d_min)/(M - 1)
-    np.testing.assert_allclose(np.diff(xe[:, 0]), (100.0 - 30.0) / 19)
-    np.testing.assert_allclose(T[0], np.linspace(1.5, 5.0, 20))
+    np.testing.assert_allclose(c.v_end_mps, PlannerConfig().v_comfort_mps)
+    # eqs 5-6 within the kinematic band: x_e evenly spaced (bin centres), each x_e's durations too
+    np.testing.assert_allclose(np.diff(xe[:, 0]), np.diff(xe[:, 0])[0], rtol=1e-9)
+    np.testing.assert_allclose(np.diff(T, axis=1), np.diff(T, axis=1)[:, :1] * np.ones((1, N - 1)), rtol=1e-9)
+    assert np.all(np.diff(T, axis=1) > 0)
+    cfg = PlannerConfig()
+    assert cfg.d_min_m <= xe.min() and xe.max() <= cfg.d_max_m
+    assert cfg.t_min_s <= T.min() and T.max() <= cfg.t_max_s
+
+
+@pytest.mark.parametrize("cfg", [SMALL, FREE], ids=["comfort", "free"])
+@pytest.mark.parametrize(
+    "start", [RAMP_START, MIDWAY, dataclasses.replace(RAMP_START, speed_mps=9.0, accel_mps2=-1.5)], ids=str
+)
+def test_sampled_candidates_can_be_driven(cfg, start):
+    """Every candidate's x-t profile keeps speed and acceleration within the limits at the
+    samples (the band), and the band spans braking and accelerating lane changes."""
+    dense = dataclasses.replace(cfg, num_d=10, num_t=8)
+    plan = ArrowClusterPlanner(dense, VEH).plan(start, **_kwargs(v_end_mps=start.speed_mps + 1.0))
+    c = plan.candidates
+    tol = 1e-6
+    for i in range(c.m.size):
+        s = np.linspace(0.0, 1.0, dense.risk_samples)
+        xd = quintic.evaluate(c.xt_coeffs[i], s * c.t_end_s[i], 1)
+        xdd = quintic.evaluate(c.xt_coeffs[i], s * c.t_end_s[i], 2)
+        assert xd.min() >= VEH.min_speed_mps - tol and xd.max() <= VEH.max_speed_mps + tol
+        assert xdd.min() >= -VEH.max_decel_mps2 - tol and xdd.max() <= VEH.max_accel_mps2 + tol
+    # only the path's slope (the speed and acceleration along it) can still push one over a
+    # longitudinal limit; the lateral limits (curvature, lateral acceleration) are the check's
+    assert np.isin(c.reason, [REASONS.index("speed"), REASONS.index("accel")]).mean() < 0.05
+    # braking and accelerating: ending behind and ahead of a ghost that keeps the start speed
+    ghost = start.speed_mps * math.cos(start.heading_rad) * c.t_end_s
+    assert (c.x_end_m < ghost - 5.0).any() and (c.x_end_m > ghost + 5.0).any()
+
+
+def test_feasible_candidates_respect_the_limits_when_sampled_densely():
+    """The check runs at ``risk_samples`` times; between them a feasible candidate exceeds no
+    limit by more than 0.1 % of it (measured: 0.04 % for acceleration at 50 samples)."""
+    limits = Limits.from_config(VEH).bounds()
+    for cfg in (PlannerConfig(), dataclasses.replace(PlannerConfig(), xt_end_speed="free")):
+        planner = ArrowClusterPlanner(cfg, VEH)
+        for start in (RAMP_START, MIDWAY, dataclasses.replace(RAMP_START, speed_mps=8.0)):
+            plan = planner.plan(start, **_kwargs(x_limit_m=math.inf, v_end_mps=min(24.0, start.speed_mps + 3)))
+            c = plan.candidates
+            assert c.feasible.mean() > 0.8
+            for i in np.flatnonzero(c.feasible):
+                t = np.linspace(0.0, c.t_end_s[i], 1001)
+                b, a = c.xt_coeffs[i], c.yx_coeffs[c.m[i]]
+                xr = quintic.evaluate(b, t)
+                v, acc, kappa = motion_along_path(
+                    x_dot_mps=quintic.evaluate(b, t, 1),
+                    x_ddot_mps2=quintic.evaluate(b, t, 2),
+                    slope=quintic.evaluate(a, xr, 1),
+                    slope_dx_per_m=quintic.evaluate(a, xr, 2),
+                )
+                for name, val in (("speed", v), ("accel", acc), ("curvature", kappa), ("lat_accel", v * v * kappa)):
+                    lo, hi = limits[name]
+                    slack = 1e-3 * max(abs(lo), abs(hi))
+                    assert lo - slack <= val.min() and val.max() <= hi + slack, (name, i)
+
+
+def test_an_undrivable_start_gets_the_printed_grid_and_no_plan():
+    """At 33 m/s (the top speed) asked to end at 1 m/s within 6 s, no end distance keeps the
+    limits: the candidates are eq. 6's grid as printed and all fail."""
+    cfg = dataclasses.replace(SMALL, t_max_s=4.0)
+    plan = ArrowClusterPlanner(cfg, VEH).plan(dataclasses.replace(RAMP_START, speed_mps=33.0), **_kwargs(v_end_mps=1.0))
+    x_e, t_e = paper_grid(cfg)
+    np.testing.assert_allclose(plan.candidates.grid("x_end_m")[:, 0], x_e)
+    np.testing.assert_allclose(plan.candidates.grid("t_end_s"), t_e)
+    assert not plan.ok and plan.reasons["ok"] == 0
+
+
+def test_both_gaps_are_candidates_and_the_checks_pick():
+    """An FV alongside at the AV's speed: the band holds lane changes that end ahead of it and
+    behind it. With the FV 15 m back only ahead ones are safe (accelerating), 15 m forward only
+    behind ones (braking); the choice is the cheapest safe one, no rule."""
+    planner = ArrowClusterPlanner(PlannerConfig(), VEH)
+    start = dataclasses.replace(RAMP_START, x_m=0.0)
+
+    def plan_with_fv_at(gap):
+        fv = _nb("fv", 1, gap, 0.0, start.speed_mps)
+        plan = planner.plan(start, **_kwargs([fv], x_limit_m=math.inf, v_end_mps=start.speed_mps))
+        c = plan.candidates
+        return plan, c.x_end_m > gap + start.speed_mps * c.t_end_s  # ends ahead of the FV
+
+    plan, ahead = plan_with_fv_at(0.0)
+    drivable = ~np.isin(plan.candidates.reason, KINEMATIC)
+    assert (drivable & ahead).sum() > 100 and (drivable & ~ahead).sum() > 100
+    assert not plan.ok  # alongside, neither gap is safe now
+    for gap, side in ((-15.0, True), (15.0, False)):
+        plan, ahead = plan_with_fv_at(gap)
+        c = plan.candidates
+        assert plan.ok and c.feasible.sum() > 40
+        assert np.all(ahead[c.feasible] == side)
+        assert plan.chosen == int(np.argmin(np.where(c.feasible, c.U_total, np.inf)))
+
+
+# --- losses (eqs 8-11) ----------------------------------------------------------------------------
 
 
 def test_closed_form_losses_equal_quadrature():
@@ -71,83 +186,99 @@ def test_closed_form_losses_equal_quadrature():
         a, b = c.yx_coeffs[c.m[idx]], c.xt_coeffs[idx]
         xe, T = c.x_end_m[idx], c.t_end_s[idx]
 
-        def integral(coef, upper, order, shift=0.0):
-            d = np.polynomial.polynomial.polyder(coef, order)
-            f = lambda s: (np.polynomial.polynomial.polyval(s, d) - shift) ** 2  # noqa: E731
+        def integral(f, upper):
             return quad(f, 0.0, upper, epsabs=0, epsrel=1e-12, limit=200)[0]
 
-        u_yx = cfg.w_yx_1 * integral(a, xe, 1) + cfg.w_yx_2 * integral(a, xe, 2) + cfg.w_yx_3 * integral(a, xe, 3)
-        u_xt = (
-            cfg.w_xt_1 * integral(b, T, 1, shift=V_DES)
-            + cfg.w_xt_2 * integral(b, T, 2)
-            + cfg.w_xt_3 * integral(b, T, 3)
-        )
+        def sq(coef, order, shift=0.0):
+            d = np.polynomial.polynomial.polyder(coef, order)
+            return lambda s: (np.polynomial.polynomial.polyval(s, d) - shift) ** 2
+
+        i_yx = (_dense_arc_length(a, xe), integral(sq(a, 2), xe), integral(sq(a, 3), xe))
+        i_xt = (integral(sq(b, 1, shift=V_DES), T), integral(sq(b, 2), T), integral(sq(b, 3), T))
+        for r in range(3):
+            assert getattr(c, f"I_yx_{r + 1}")[idx] == pytest.approx(i_yx[r], rel=1e-8)
+            assert getattr(c, f"I_xt_{r + 1}")[idx] == pytest.approx(i_xt[r], rel=1e-8)
+        u_yx = cfg.w_yx_1 * i_yx[0] + cfg.w_yx_2 * i_yx[1] + cfg.w_yx_3 * i_yx[2]
+        u_xt = cfg.w_xt_1 * i_xt[0] + cfg.w_xt_2 * i_xt[1] + cfg.w_xt_3 * i_xt[2]
         assert c.U_yx[idx] == pytest.approx(u_yx, rel=1e-8)
         assert c.U_xt[idx] == pytest.approx(u_xt, rel=1e-8)
         assert c.U_total[idx] == pytest.approx(cfg.w_yx * u_yx + cfg.w_xt * u_xt, rel=1e-8)
 
 
-SCENES = {
-    "traffic": (RAMP_START, TRAFFIC),
-    "midway": (MIDWAY, TRAFFIC),
-    "tilted": (MIDWAY, (_nb("fv", 1, 80.0, 0.2, 21.0, h=-0.02), _nb("rv", 0, 55.0, -3.5, 24.0, h=0.01))),
-    "close_fv": (RAMP_START, (_nb("fv", 1, 48.0, 0.0, 22.0),)),
-    "empty": (RAMP_START, ()),
-    "offset": (RAMP_START, (_nb("straddling", 1, 60.0, 2.1, 22.0),)),  # |dy| just inside the overlap width
-    "seven_obstacles": (
-        MIDWAY,
-        tuple(_nb(f"o{i}", i % 2, 20.0 + 15 * i, -3.5 * (1 - i % 2), 18.0 + i) for i in range(7)),
-    ),  # more than the preallocated buffers
-}
+def test_arc_length_matches_a_dense_integral_even_for_steep_short_lane_changes():
+    """Gauss-Legendre over 8 nodes: within 1e-5 of adaptive quadrature, from the paper's cluster
+    at 22 m/s to the short cluster (5-45 m) from a crawl; the second-order form x_e + 1/2 int y'^2
+    would be 3.7 % off there."""
+    slow = dataclasses.replace(PlannerConfig(), d_min_m=5.0, d_max_m=45.0)
+    worst_approx = 0.0
+    for cfg, start in ((PlannerConfig(), RAMP_START), (slow, dataclasses.replace(RAMP_START, speed_mps=1.0))):
+        plan = ArrowClusterPlanner(cfg, VEH).plan(start, **_kwargs(x_limit_m=math.inf, v_end_mps=start.speed_mps + 3))
+        c = plan.candidates
+        for m in range(c.shape[0]):
+            idx = m * c.shape[1]
+            a, xe = c.yx_coeffs[m], c.x_end_m[idx]
+            dense = _dense_arc_length(a, xe)
+            assert c.I_yx_1[idx] == pytest.approx(dense, rel=1e-5)
+            worst_approx = max(worst_approx, abs(xe + 0.5 * quintic.integral_sq_derivative(a, xe, 1) - dense) / dense)
+    assert worst_approx > 0.01  # why the planner integrates rather than expanding the square root
 
 
-@pytest.mark.parametrize("scene", SCENES)
-@pytest.mark.parametrize("dtype", [np.float64, np.float32])
-@pytest.mark.parametrize(
-    "variant",
-    [
-        "default",
-        "const_accel",
-        "no_lateral_weight",
-        "no_longitudinal_weight",
-        "one_candidate",
-        "no_post_horizon",
-        "ramp_end_crossing",
-    ],
-)
-def test_vectorised_matches_reference_loop(scene, dtype, variant):
-    cfg = {
-        "default": SMALL,
-        "const_accel": dataclasses.replace(SMALL, prediction="constant_acceleration"),
-        "no_lateral_weight": dataclasses.replace(SMALL, p1=0.0),
-        "no_longitudinal_weight": dataclasses.replace(SMALL, p2=0.0),
-        "one_candidate": dataclasses.replace(SMALL, num_d=1, num_t=1, risk_samples=2),
-        "no_post_horizon": dataclasses.replace(SMALL, post_horizon_s=0.0),
-        "ramp_end_crossing": SMALL,
-    }[variant]
-    start, obstacles = SCENES[scene]
-    if variant == "const_accel":
-        obstacles = tuple(
-            dataclasses.replace(o, state=dataclasses.replace(o.state, accel_mps2=-2.5)) for o in obstacles
-        )
-    kw = _kwargs(obstacles)
-    if variant == "ramp_end_crossing":  # a lane end 50 m ahead, crossing only, another end speed
-        kw.update(x_limit_m=start.x_m + 50.0, clear_y_m=-0.75, v_end_mps=start.speed_mps)
-    vec = ArrowClusterPlanner(cfg, VEH, sample_dtype=dtype).plan(start, **kw)
-    ref = plan_reference(cfg, VEH, start, **kw)
-    np.testing.assert_array_equal(vec.candidates.reason, ref.candidates.reason)
-    assert vec.reasons == ref.reasons
-    assert vec.chosen == ref.chosen and vec.ok == ref.ok
-    rtol_risk = 1e-9 if dtype is np.float64 else 2e-3  # float32 sample arithmetic
-    for name, rtol in (("U_yx", 1e-9), ("U_xt", 1e-9), ("U_risk", rtol_risk), ("U_total", rtol_risk)):
-        np.testing.assert_allclose(getattr(vec.candidates, name), getattr(ref.candidates, name), rtol=rtol, atol=1e-9)
-    np.testing.assert_allclose(vec.candidates.xt_coeffs, ref.candidates.xt_coeffs, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(vec.candidates.yx_coeffs, ref.candidates.yx_coeffs, rtol=1e-12, atol=1e-15)
+def test_u_yx_has_an_interior_minimum_in_x_e_and_the_printed_length_term_has_none():
+    """From the ramp centre at 22 m/s: U_yx over the band's end distances falls, then rises
+    (its minimum strictly inside); with the printed first term int y'^2 dx instead of the arc
+    length it would only fall (the longest candidate always wins)."""
+    plan = ArrowClusterPlanner(PlannerConfig(), VEH).plan(RAMP_START, **_kwargs(x_limit_m=math.inf))
+    c = plan.candidates
+    N = c.shape[1]
+    u_yx, x_e = c.U_yx[::N], c.x_end_m[::N]
+    best = int(np.argmin(u_yx))
+    assert 0 < best < u_yx.size - 1
+    assert np.all(np.diff(u_yx[: best + 1]) < 0) and np.all(np.diff(u_yx[best:]) > 0)
+    cfg = PlannerConfig()
+    printed = (
+        cfg.w_yx_1 * np.array([quintic.integral_sq_derivative(a, xe, 1) for a, xe in zip(c.yx_coeffs, x_e)])
+        + cfg.w_yx_2 * c.I_yx_2[::N]
+        + cfg.w_yx_3 * c.I_yx_3[::N]
+    )
+    assert np.all(np.diff(printed) < 0)
+
+
+def _nominal_integrals(x_e, T, *, v0=22.0, v1=None, w=3.5, v_des=V_DES):
+    """The unweighted integrals of eqs 9-10 for a w lane change over x_e in T from v0 (end speed
+    v1, default the average-speed-consistent 2 x_e / T - v0)."""
+    v1 = 2.0 * x_e / T - v0 if v1 is None else v1
+    a = quintic.solve(p0=0.0, v0=0.0, a0=0.0, p1=w, v1=0.0, a1=0.0, T=x_e)
+    arc = _dense_arc_length(a, x_e)
+    b = quintic.solve(p0=0.0, v0=v0, a0=0.0, p1=x_e, v1=v1, a1=0.0, T=T)
+    i_xt = quintic.integral_sq_derivative(b, T, 1) - 2 * v_des * x_e + v_des**2 * T
+    isd = quintic.integral_sq_derivative
+    return np.array([arc, isd(a, x_e, 2), isd(a, x_e, 3)]), np.array([i_xt, isd(b, T, 2), isd(b, T, 3)])
+
+
+@pytest.mark.parametrize("which", ["defaults", "paper.toml"])
+def test_weights_follow_the_stated_principle(which, paper):
+    """The nominal lane change (3.5 m in 4.5 s, 22 -> 24 m/s, 103.5 m) is where U_yx (over x_e)
+    and U_xt (over T at its average speed) are stationary, each equal to 1, with the two
+    smoothing terms of each taking equal shares; a risk distance of 6.125 adds 1 (3 figures)."""
+    cfg = PlannerConfig() if which == "defaults" else paper.planner
+    w_yx = np.array([cfg.w_yx_1, cfg.w_yx_2, cfg.w_yx_3])
+    w_xt = np.array([cfg.w_xt_1, cfg.w_xt_2, cfg.w_xt_3])
+    x_n, t_n, h = 103.5, 4.5, 1e-3
+    i_yx, i_xt = _nominal_integrals(x_n, t_n)
+    assert w_yx @ i_yx == pytest.approx(1.0, rel=5e-3) and w_xt @ i_xt == pytest.approx(1.0, rel=5e-3)
+    d_yx = (_nominal_integrals(x_n + h, t_n)[0] - _nominal_integrals(x_n - h, t_n)[0]) / (2 * h)
+    along = [_nominal_integrals(23.0 * t, t)[1] for t in (t_n + h, t_n - h)]  # at the nominal average speed
+    d_xt = (along[0] - along[1]) / (2 * h)
+    for w, d in ((w_yx, d_yx), (w_xt, d_xt)):
+        shares = w * d
+        assert abs(shares.sum()) < 5e-3 * abs(shares[0])  # stationary
+        assert shares[1] == pytest.approx(shares[2], rel=1e-2)  # equal shares of the balance
+    assert cfg.w_risk * (1.0 / -math.expm1(-6.125) - 1.0) == pytest.approx(1.0, rel=5e-3)
 
 
 def test_risk_grows_as_the_fv_closes_in():
     planner = ArrowClusterPlanner(SMALL, VEH)
-    smooth = planner.plan(RAMP_START, **_kwargs()).chosen  # the pick without traffic
+    smooth = planner.plan(RAMP_START, **_kwargs()).chosen  # the pick without traffic (same grid: no obstacle enters it)
     chosen_risk, best = [], []
     for gap in (40.0, 30.0, 22.0, 15.0, 10.0, 6.0):
         plan = planner.plan(RAMP_START, **_kwargs([_nb("fv", 1, RAMP_START.x_m + gap, 0.0, 22.0)]))
@@ -159,26 +290,29 @@ def test_risk_grows_as_the_fv_closes_in():
     assert chosen_risk[-1] > 2.0
 
 
-def test_without_traffic_the_smoothest_feasible_candidate_wins():
+def test_without_traffic_the_cheapest_feasible_candidate_wins_inside_the_grid():
     cfg = PlannerConfig()
-    plan = ArrowClusterPlanner(cfg, VEH).plan(RAMP_START, **_kwargs())
-    c = plan.candidates
-    assert plan.ok and np.all(c.U_risk == 0.0)
-    smooth = cfg.w_yx * c.U_yx + cfg.w_xt * c.U_xt
-    assert plan.chosen == int(np.argmin(np.where(c.feasible, smooth, np.inf)))
-    assert c.feasible[plan.chosen]
-    assert plan.losses["U_total"] == pytest.approx(smooth[plan.chosen])
-    # with these weights the start speed (22 m/s, v_comfort 24) makes x_e ~ 23 T: the pick is one of those
-    assert abs(c.x_end_m[plan.chosen] / c.t_end_s[plan.chosen] - 23.0) < 3.0
+    for start in (RAMP_START, dataclasses.replace(RAMP_START, speed_mps=18.0), MIDWAY):
+        plan = ArrowClusterPlanner(cfg, VEH).plan(start, **_kwargs(x_limit_m=math.inf))
+        c = plan.candidates
+        assert plan.ok and np.all(c.U_risk == 0.0)
+        smooth = cfg.w_yx * c.U_yx + cfg.w_xt * c.U_xt
+        assert plan.chosen == int(np.argmin(np.where(c.feasible, smooth, np.inf)))
+        assert plan.losses["U_total"] == pytest.approx(smooth[plan.chosen])
+        M, N = c.shape
+        assert 0 < c.m[plan.chosen] < M - 1 and 0 < c.n[plan.chosen] < N - 1
+
+
+# --- feasibility ----------------------------------------------------------------------------------
 
 
 def test_end_beyond_x_limit_is_infeasible():
     planner = ArrowClusterPlanner(SMALL, VEH)
-    plan = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 70.0))
+    plan = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 100.0))
     c = plan.candidates
-    beyond = RAMP_START.x_m + c.x_end_m > RAMP_START.x_m + 70.0
+    beyond = RAMP_START.x_m + c.x_end_m > RAMP_START.x_m + 100.0
     assert beyond.any() and np.all(c.reason[beyond] == REASONS.index("x_limit"))
-    assert plan.ok and c.x_end_m[plan.chosen] <= 70.0
+    assert plan.ok and c.x_end_m[plan.chosen] <= 100.0
     none = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 10.0))
     assert not none.ok and none.trajectory is None and none.chosen is None
     assert none.reasons["x_limit"] == c.m.size
@@ -186,7 +320,7 @@ def test_end_beyond_x_limit_is_infeasible():
 
 def test_ramp_end_needs_only_the_crossing_of_the_lane_line():
     planner = ArrowClusterPlanner(SMALL, VEH)
-    limit = RAMP_START.x_m + 50.0
+    limit = RAMP_START.x_m + 80.0
     strict = planner.plan(RAMP_START, **_kwargs(x_limit_m=limit))
     crossing = planner.plan(RAMP_START, **_kwargs(x_limit_m=limit, clear_y_m=-0.75))
     c = crossing.candidates
@@ -205,6 +339,19 @@ def test_end_speed_override_sets_the_x_t_end_condition():
     assert np.polynomial.polynomial.polyval(
         plan.trajectory.t_end_s, np.polynomial.polynomial.polyder(b)
     ) == pytest.approx(19.0, abs=1e-9)
+
+
+def test_free_end_speed_is_the_minimum_jerk_profile_of_each_x_e_and_t():
+    plan = ArrowClusterPlanner(FREE, VEH).plan(MIDWAY, **_kwargs(v_end_mps=5.0))  # v_end_mps is not used
+    c = plan.candidates
+    v0 = MIDWAY.speed_mps * math.cos(MIDWAY.heading_rad)
+    assert plan.ok
+    for i in range(c.m.size):
+        b, T = c.xt_coeffs[i], c.t_end_s[i]
+        assert quintic.evaluate(b, T, 1) == pytest.approx(c.v_end_mps[i], abs=1e-9)
+        assert abs(b[5]) < 1e-12  # a quartic: no fifth-order term
+    assert c.v_end_mps.min() < v0 < c.v_end_mps.max()
+    assert plan.trajectory.v_end_mps == pytest.approx(c.v_end_mps[plan.chosen])
 
 
 def test_stopped_vehicle_in_the_target_lane_blocks_every_candidate():
@@ -280,6 +427,88 @@ def test_rejects_non_finite_input():
         ArrowClusterPlanner(SMALL, VEH).plan(dataclasses.replace(RAMP_START, speed_mps=math.nan), **_kwargs())
 
 
+def test_the_short_cluster_built_by_replace_plans_from_a_stop():
+    """The method's second cluster (dataclasses.replace on the config): from a standstill 20 m
+    before the ramp end its candidates are short, slow and end by the lane line."""
+    p = PlannerConfig()
+    slow = dataclasses.replace(
+        p, d_min_m=p.slow_d_min_m, d_max_m=p.slow_d_max_m, t_max_s=p.slow_t_max_s, v_end_band_mps=p.slow_v_end_band_mps
+    )
+    stop = VehicleState(x_m=160.0, y_m=-3.5, heading_rad=0.0, speed_mps=0.0)
+    plan = ArrowClusterPlanner(slow, VEH).plan(stop, **_kwargs(x_limit_m=179.0, v_end_mps=5.0, clear_y_m=-0.75))
+    assert plan.ok
+    c = plan.candidates
+    assert p.slow_d_min_m <= c.x_end_m.min() and c.x_end_m.max() <= p.slow_d_max_m
+    assert np.isin(c.reason, KINEMATIC).mean() < 0.5
+
+
+# --- the vectorised planner against the reference loop --------------------------------------------
+
+SCENES = {
+    "traffic": (RAMP_START, TRAFFIC),
+    "midway": (MIDWAY, TRAFFIC),
+    "tilted": (MIDWAY, (_nb("fv", 1, 80.0, 0.2, 21.0, h=-0.02), _nb("rv", 0, 55.0, -3.5, 24.0, h=0.01))),
+    "close_fv": (RAMP_START, (_nb("fv", 1, 48.0, 0.0, 22.0),)),
+    "empty": (RAMP_START, ()),
+    "offset": (RAMP_START, (_nb("straddling", 1, 60.0, 2.1, 22.0),)),  # |dy| just inside the overlap width
+    "seven_obstacles": (
+        MIDWAY,
+        tuple(_nb(f"o{i}", i % 2, 20.0 + 15 * i, -3.5 * (1 - i % 2), 18.0 + i) for i in range(7)),
+    ),  # more than the preallocated buffers
+}
+
+
+@pytest.mark.parametrize("scene", SCENES)
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize(
+    "variant",
+    [
+        "default",
+        "const_accel",
+        "no_lateral_weight",
+        "no_longitudinal_weight",
+        "one_candidate",
+        "no_post_horizon",
+        "ramp_end_crossing",
+        "free_end_speed",
+    ],
+)
+def test_vectorised_matches_reference_loop(scene, dtype, variant):
+    cfg = {
+        "default": SMALL,
+        "const_accel": dataclasses.replace(SMALL, prediction="constant_acceleration"),
+        "no_lateral_weight": dataclasses.replace(SMALL, p1=0.0),
+        "no_longitudinal_weight": dataclasses.replace(SMALL, p2=0.0),
+        "one_candidate": dataclasses.replace(SMALL, num_d=1, num_t=1, risk_samples=2),
+        "no_post_horizon": dataclasses.replace(SMALL, post_horizon_s=0.0),
+        "ramp_end_crossing": SMALL,
+        "free_end_speed": FREE,
+    }[variant]
+    start, obstacles = SCENES[scene]
+    if variant == "const_accel":
+        obstacles = tuple(
+            dataclasses.replace(o, state=dataclasses.replace(o.state, accel_mps2=-2.5)) for o in obstacles
+        )
+    kw = _kwargs(obstacles)
+    if variant == "ramp_end_crossing":  # a lane end 70 m ahead, crossing only, another end speed
+        kw.update(x_limit_m=start.x_m + 70.0, clear_y_m=-0.75, v_end_mps=start.speed_mps)
+    vec = ArrowClusterPlanner(cfg, VEH, sample_dtype=dtype).plan(start, **kw)
+    ref = plan_reference(cfg, VEH, start, **kw)
+    np.testing.assert_array_equal(vec.candidates.reason, ref.candidates.reason)
+    assert vec.reasons == ref.reasons
+    assert vec.chosen == ref.chosen and vec.ok == ref.ok
+    vc, rc = vec.candidates, ref.candidates
+    for name in ("x_end_m", "t_end_s", "v_end_mps", "U_yx", "U_xt", *vc.INTEGRALS):
+        scale = np.abs(getattr(rc, name)).max()
+        np.testing.assert_allclose(getattr(vc, name), getattr(rc, name), rtol=1e-9, atol=1e-11 * scale, err_msg=name)
+    # the risk term: float32 sample arithmetic resolves positions to ~1e-6 of the distance
+    rtol_risk = 1e-9 if dtype is np.float64 else 1e-2
+    for name in ("U_risk", "U_total"):
+        np.testing.assert_allclose(getattr(vc, name), getattr(rc, name), rtol=rtol_risk, atol=1e-9, err_msg=name)
+    np.testing.assert_allclose(vc.xt_coeffs, rc.xt_coeffs, rtol=1e-9, atol=1e-11)
+    np.testing.assert_allclose(vc.yx_coeffs, rc.yx_coeffs, rtol=1e-12, atol=1e-15)
+
+
 states = st.builds(
     VehicleState,
     x_m=st.floats(0.0, 150.0),
@@ -299,33 +528,37 @@ neighbours = st.lists(
     ),
     max_size=3,
 )
+_PLANNERS: dict[tuple[str, str], ArrowClusterPlanner] = {}
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(start=states, obstacles=neighbours)
-def test_property_no_nan_and_never_an_infeasible_choice(start, obstacles):
-    planner = _property_planner()
-    kw = _kwargs(obstacles)
-    plan = planner.plan(start, **kw)
+def _planner(cfg: PlannerConfig, dtype) -> ArrowClusterPlanner:
+    # hypothesis re-runs the test body; one planner (and its buffers) per configuration for all examples
+    key = (cfg.xt_end_speed, np.dtype(dtype).name)
+    return _PLANNERS.setdefault(key, ArrowClusterPlanner(cfg, VEH, sample_dtype=dtype))
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(start=states, obstacles=neighbours, free=st.booleans(), v_end=st.floats(0.0, 30.0))
+def test_property_equals_the_reference_loop_on_random_scenes(start, obstacles, free, v_end):
+    """Same choice and the same reason for every candidate as the per-candidate loop (float64),
+    no NaN anywhere, and the float32 planner never chooses a candidate the loop rejects."""
+    cfg = FREE if free else SMALL
+    kw = _kwargs(obstacles, v_end_mps=v_end)
+    plan = _planner(cfg, np.float64).plan(start, **kw)
+    ref = plan_reference(cfg, VEH, start, **kw)
     c = plan.candidates
-    for name in ("U_yx", "U_xt", "U_risk", "U_total"):
+    np.testing.assert_array_equal(c.reason, ref.candidates.reason)
+    assert plan.chosen == ref.chosen
+    for name in ("U_yx", "U_xt", "U_risk", "U_total", "t_end_s", "v_end_mps"):
         assert np.all(np.isfinite(getattr(c, name))), name
     assert sum(plan.reasons.values()) == c.m.size
     assert plan.ok == bool(c.feasible.any())
-    if plan.ok:
-        ref = plan_reference(SMALL, VEH, start, **kw)
-        assert ref.candidates.feasible[plan.chosen], REASONS[ref.candidates.reason[plan.chosen]]
-        for t in np.linspace(0.0, plan.trajectory.t_end_s + 1.0, 7):
-            s = plan.trajectory.sample(t)
+    fast = _planner(cfg, np.float32).plan(start, **kw)
+    if fast.ok:
+        assert ref.candidates.feasible[fast.chosen], REASONS[ref.candidates.reason[fast.chosen]]
+        for t in np.linspace(0.0, fast.trajectory.t_end_s + 1.0, 7):
+            s = fast.trajectory.sample(t)
             assert all(math.isfinite(v) for v in (s.x_m, s.y_m, s.heading_rad, s.speed_mps, s.accel_mps2, s.steer_rad))
-
-
-_PLANNERS: dict[str, ArrowClusterPlanner] = {}
-
-
-def _property_planner() -> ArrowClusterPlanner:
-    # hypothesis re-runs the test body; one planner (and its buffers) for all examples
-    return _PLANNERS.setdefault("small", ArrowClusterPlanner(SMALL, VEH))
 
 
 def _candidate_trajectory(plan, idx):
@@ -337,14 +570,14 @@ def _candidate_trajectory(plan, idx):
         b=c.xt_coeffs[idx],
         x_end_m=float(c.x_end_m[idx]),
         t_end_s=float(c.t_end_s[idx]),
-        v_end_mps=24.0,
+        v_end_mps=float(c.v_end_mps[idx]),
         wheelbase_m=VEH.wheelbase_m,
     )
 
 
 def test_is_safe_agrees_with_the_planners_collision_flags():
     planner = ArrowClusterPlanner(PlannerConfig(), VEH)
-    obstacles = [_nb("fv", 1, 65.0, 0.0, 22.0), _nb("rv", 0, 10.0, -3.5, 22.0)]  # some safe, some not
+    obstacles = [_nb("fv", 1, 75.0, 0.0, 22.0), _nb("rv", 0, 10.0, -3.5, 22.0)]  # some safe, some not
     plan = planner.plan(RAMP_START, **_kwargs(obstacles))
     assert plan.ok
     assert planner.is_safe(plan.trajectory, t_from_s=0.0, obstacles=obstacles)

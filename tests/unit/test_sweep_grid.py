@@ -63,7 +63,7 @@ def test_run_id_keeps_precision_and_hashes_unsafe_values() -> None:
     [
         ("sweep.distances_m=[0, 0]", "sweep.distances_m"),
         ('sweep.axes={"decision.threshold_s"=[-1]}', "decision.threshold_s"),
-        ('sweep.axes={"planner.d_max_m"=[10]}', "planner.d_max_m"),
+        ('sweep.axes={"planner.d_max_m"=[5]}', "planner.d_max_m"),
         ('sweep.axes={"av.start_x_m"=[15], "av.rv_gap_m"=[5]}', "off the main lane"),
     ],
 )
