@@ -1,8 +1,10 @@
 """Figs 2-3: one proposed run's lane change on the road with its candidate curves, and
-the loss landscapes of its first plan over the (x_e, T) candidates."""
+the losses of its first plan: U_yx over the end distance x_e, the others over the (x_e, T)
+candidates (each x_e with its own durations, the kinematic band)."""
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any, cast
 
@@ -156,9 +158,11 @@ def fig2_trajectory(data: SweepData) -> Figure:
     return fig
 
 
-def _grid(cands: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    table = cands.pivot(index="t_end_s", columns="x_end_m", values=column).sort_index().sort_index(axis=1)
-    return table.columns.to_numpy(float), table.index.to_numpy(float), table.to_numpy(float)
+def _grid(cands: pd.DataFrame, column: str) -> np.ndarray:
+    """A column of the candidate table as an (M, N) array; row m is one end distance x_e(m)
+    and its durations T(m, n), which depend on m (the kinematic band)."""
+    table = cands.pivot(index="m", columns="n", values=column).sort_index().sort_index(axis=1)
+    return table.to_numpy(float)
 
 
 def _norm(z: np.ndarray) -> Normalize:
@@ -170,43 +174,85 @@ def _norm(z: np.ndarray) -> Normalize:
     return Normalize(lo, hi if hi > lo else lo + 1.0)
 
 
-def _spacing(v: np.ndarray) -> float:
-    return float(np.min(np.diff(v))) if v.size > 1 else 1.0
+def _excess(z: np.ndarray) -> np.ndarray:
+    """z minus its minimum, floored at 1e-6 of the range so that a log scale shows it."""
+    finite = z[np.isfinite(z)]
+    if not finite.size:
+        return z
+    excess = z - finite.min()
+    return np.maximum(excess, 1e-6 * max(float(excess[np.isfinite(excess)].max()), 1e-12))
 
 
-def _outline_cells(ax: Axes, cells: pd.DataFrame, *, dx: float, dt: float) -> None:
-    """White frames around the feasible candidates' cells: the landscape stays readable."""
-    for x, t in zip(cells["x_end_m"], cells["t_end_s"]):
-        ax.add_patch(Rectangle((x - dx / 2, t - dt / 2), dx, dt, fill=False, edgecolor="white", lw=1.0, zorder=4))
+def _planner_weights(data: SweepData, run_id: str) -> dict[str, float]:
+    """The run's U_yx weights (scenario.json), empty when the run has none recorded."""
+    try:
+        planner = json.loads((data.run_dir(run_id) / "scenario.json").read_text(encoding="utf-8")).get("planner", {})
+    except (OSError, ValueError):
+        return {}
+    return {k: float(planner[k]) for k in ("w_yx_1", "w_yx_2", "w_yx_3") if k in planner}
+
+
+def _u_yx_curve(ax: Axes, cands: pd.DataFrame, weights: dict[str, float], chosen: pd.DataFrame) -> None:
+    """U_yx depends on the end distance only (the paper's S_y-x(m)): a curve, with its three
+    weighted terms when the run recorded them."""
+    per_m = cands.sort_values("m").groupby("m").first()
+    ax.plot(per_m["x_end_m"], per_m["U_yx"], color="black", lw=1.6, marker="o", ms=3, label="$U_{y-x}$", zorder=3)
+    terms = (
+        ("I_yx_1", "w_yx_1", "arc length"),
+        ("I_yx_2", "w_yx_2", "curvature"),
+        ("I_yx_3", "w_yx_3", "its variation"),
+    )
+    for (col, key, label), color in zip(terms, ("#1f77b4", "#2ca02c", "#9467bd")):
+        if col in per_m and key in weights:
+            ax.plot(per_m["x_end_m"], weights[key] * per_m[col], color=color, lw=1.0, label=f"{label} (weighted)")
+    best = per_m["U_yx"].idxmin()
+    ax.scatter([per_m.loc[best, "x_end_m"]], [per_m.loc[best, "U_yx"]], marker="v", s=60, color="black", zorder=4)
+    ax.annotate(
+        f"min at {per_m.loc[best, 'x_end_m']:.0f} m",
+        (per_m.loc[best, "x_end_m"], per_m.loc[best, "U_yx"]),
+        xytext=(0, 8),
+        textcoords="offset points",
+        ha="center",
+        fontsize=7,
+    )
+    if len(chosen):
+        ax.axvline(float(chosen["x_end_m"].iloc[0]), color="#d62728", lw=0.8, ls="--", label="chosen $x_e$")
+    ax.set_ylabel("[-]")
+    ax.legend(fontsize=7, loc="upper right")
 
 
 def fig3_loss_landscapes(data: SweepData) -> Figure:
-    """U_yx, U_xt, U_risk, U_total of every candidate of the first plan, over (x_e, T)."""
+    """U_yx over x_e, and U_xt, U_risk, U_total of every candidate of the first plan over (x_e, T)."""
     run_id = representative_run(data, "proposed", needs=("candidates.parquet",))
     cands = data.run_table(run_id, "candidates")
     if cands is None or cands.empty:
         raise MissingData(f"{run_id}: candidates.parquet is empty")
     feasible = cands["feasible"].astype(bool)
     best = cands[feasible].nsmallest(1, "U_total")
+    x, t = _grid(cands, "x_end_m"), _grid(cands, "t_end_s")
     fig = Figure(figsize=(10.0, 7.0), layout="constrained")
-    axes = fig.subplots(2, 2, sharex=True, sharey=True)
-    for ax, (col, title) in zip(axes.ravel(), LOSS_TERMS):
-        x, t, z = _grid(cands, col)
-        zm = np.ma.masked_invalid(z)
-        mesh = ax.pcolormesh(x, t, zm, shading="nearest", cmap="viridis", norm=_norm(z))
-        fig.colorbar(mesh, ax=ax, label=f"{col} [-]")
-        _outline_cells(ax, cands[feasible], dx=_spacing(x), dt=_spacing(t))
+    axes = fig.subplots(2, 2, sharex=True)
+    _u_yx_curve(axes[0, 0], cands, _planner_weights(data, run_id), best)
+    axes[0, 0].set_title(LOSS_TERMS[0][1])
+    for ax, (col, title) in zip(axes.ravel()[1:], LOSS_TERMS[1:]):
+        z, label = _grid(cands, col), f"{col} [-]"
+        if col in ("U_risk", "U_total"):  # a few candidates close to a vehicle would flatten the rest
+            z, label = _excess(z), f"{col} - its minimum [-] (log)"
+        mesh = ax.pcolormesh(x, t, np.ma.masked_invalid(z), shading="nearest", cmap="viridis", norm=_norm(z))
+        fig.colorbar(mesh, ax=ax, label=label)
+        ok = cands[feasible]
+        ax.scatter(ok["x_end_m"], ok["t_end_s"], s=9, facecolor="none", edgecolor="white", lw=0.8, zorder=4)
         if len(best):
             ax.scatter(best["x_end_m"], best["t_end_s"], marker="*", s=160, color="white", edgecolor="black", zorder=5)
         ax.set_title(title)
+        ax.set_ylabel("$T$: lane-change duration [s]")
         ax.grid(False)
     for ax in axes[1]:
         ax.set_xlabel("$x_e$: lane-change length [m]")
-    for ax in axes[:, 0]:
-        ax.set_ylabel("$T$: lane-change duration [s]")
     n_ok = int(feasible.sum())
     fig.suptitle(
         f"Fig. 3: loss landscapes of the first plan of run {run_id}\n"
-        f"{len(cands)} candidates (x_e, T), {n_ok} feasible (white frames); star: the chosen one"
+        f"{len(cands)} candidates: each x_e with the durations T its kinematics allow; "
+        f"{n_ok} feasible (white rings); star: the chosen one"
     )
     return fig

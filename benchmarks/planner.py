@@ -1,6 +1,8 @@
 """Planner speed: vectorised arrow cluster vs the per-candidate reference loop.
 
-Run: ``.venv/bin/python -m benchmarks.planner [--repeats N] [--loop-repeats N]``.
+Run: ``.venv/bin/python -m benchmarks.planner [--repeats N] [--loop-repeats N]``; with
+``--sweep DIR`` it reports the first plans of a sweep's runs instead (:func:`first_plan_stats`:
+feasible share, chosen strictly inside the grid, reasons, mean speed, merges).
 Scene: the AV mid-manoeuvre on the ramp (heading and steering non-zero, so the
 general boundary conditions are exercised) with three obstacles (FV on the main
 lane, RV and the ramp leader on the ramp), 50 risk samples, default weights.
@@ -46,11 +48,52 @@ def _percentiles(samples: list[float]) -> tuple[float, float, float]:
     return float(q[0]), float(q[1]), float(q[2])
 
 
+def first_plan_stats(sweep_dir: str, method: str = "proposed") -> dict[str, float]:
+    """The first plan of every run of a sweep (each run's ``candidates.parquet``): the median share
+    of feasible candidates, the share of runs whose chosen candidate lies strictly inside the grid
+    (neither the first nor the last index of m or of n), the median count per reason, and the
+    runs' mean speed and merge count."""
+    from analysis.load import load_sweep  # pandas: only for this mode
+
+    data = load_sweep(sweep_dir)
+    runs = data.ok_runs[data.ok_runs["method"] == method]
+    cands = data.candidates
+    cands = cands[cands["run_id"].isin(runs["run_id"])]
+    by_run = cands.groupby("run_id")
+    M, N = by_run["m"].max() + 1, by_run["n"].max() + 1
+    chosen = cands[cands["chosen"].astype(bool)].set_index("run_id")
+    inside = (
+        (chosen["m"] > 0)
+        & (chosen["m"] < M[chosen.index] - 1)
+        & (chosen["n"] > 0)
+        & (chosen["n"] < N[chosen.index] - 1)
+    )
+    counts = cands.groupby(["run_id", "reason"], observed=False).size().unstack(fill_value=0)
+    out = {
+        "runs": float(len(runs)),
+        "first_plans": float(by_run.ngroups),
+        "feasible_share_median": float(by_run["feasible"].mean().median()),
+        "chosen_inside_share": float(inside.mean()),
+        "mean_speed_mps": float(runs["mean_speed_mps"].mean()),
+        "merged": float(runs["merged"].sum()),
+        "collisions": float(runs["collisions"].sum()),
+    }
+    out |= {f"reason_{r}_median": float(counts[r].median()) for r in counts.columns}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=2000, help="timed plans per size (vectorised)")
     ap.add_argument("--loop-repeats", type=int, default=5, help="timed plans per size (reference loop)")
+    ap.add_argument(
+        "--sweep", metavar="DIR", help="instead of timing: the first plans of a sweep's runs (first_plan_stats)"
+    )
     args = ap.parse_args()
+    if args.sweep:
+        for key, value in first_plan_stats(args.sweep).items():
+            print(f"{key:>26}: {value:.4g}")
+        return
     vehicle = VehicleConfig()
     start, _, kwargs = scene()
     cfgs = {n: dataclasses.replace(PlannerConfig(), num_d=n, num_t=n, risk_samples=50) for n in SIZES}

@@ -380,7 +380,7 @@ class ArrowClusterPlanner:
         # 4. check (motion and traffic; the risk distances come out of the traffic stage)
         mot_max, mot_min = self._motion()
         v1_of = (2.0, -v0, -a0 / 6.0) if self._free_end else (0.0, v1, 0.0)
-        v_end = v1_of[0] * (xe_c * tp[:, 4]) + v1_of[1] + v1_of[2] * t_e  # (M, N)
+        v_end = (2.0 * xe_c * tp[:, 4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
         collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of)
 
         # 3. score: closed forms and the arc length (float64)
@@ -450,7 +450,8 @@ class ArrowClusterPlanner:
         c = np.array([1.0, v0, v1, a0, v_des])
         g = np.concatenate([np.outer(c, c).ravel(), c]) @ self._xt_map  # (3 * 10 * 9,) by x_e power
         rows = (xp[:, 2::-1] @ g.reshape(3, 90)).reshape(M, 10, 9) @ self._t_pow  # (M, 10, N)
-        return rows[:, :3].transpose(1, 0, 2), rows[:, 3], rows[:, 4:].transpose(0, 2, 1).reshape(M * N, 6)
+        losses = np.ascontiguousarray(rows[:, :4].transpose(1, 0, 2))
+        return losses[:3], losses[3], rows[:, 4:].transpose(0, 2, 1).reshape(M * N, 6)
 
     def _motion(self) -> tuple[NDArray[np.floating[Any]], NDArray[np.floating[Any]]]:
         """Speed, tangential accel, curvature and lateral accel at the samples; max/min over them.
@@ -590,15 +591,14 @@ class ArrowClusterPlanner:
         M, N = self.grid.shape
         u_total = (cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
         feasible = reason == 0
-        per_m = {f"I_yx_{r + 1}": np.repeat(i_yx[r], N) for r in range(3)}
-        per_mn = {f"I_xt_{r + 1}": i_xt[r].ravel() for r in range(3)}
+        by_m = np.repeat(np.vstack([x_e, u_yx, i_yx]), N, axis=1)  # the y-x side depends on m only
         table = CandidateTable(
             m=self._m_idx,
             n=self._n_idx,
-            x_end_m=np.repeat(x_e, N),
+            x_end_m=by_m[0],
             t_end_s=t_e.ravel(),
             v_end_mps=v_end.ravel(),
-            U_yx=np.repeat(u_yx, N),
+            U_yx=by_m[1],
             U_xt=u_xt.ravel(),
             U_risk=u_risk.ravel(),
             U_total=u_total,
@@ -609,8 +609,12 @@ class ArrowClusterPlanner:
             t0_s=t_now_s,
             yx_coeffs=a_coef,
             xt_coeffs=b_coef,
-            **per_m,
-            **per_mn,
+            I_yx_1=by_m[2],
+            I_yx_2=by_m[3],
+            I_yx_3=by_m[4],
+            I_xt_1=i_xt[0].ravel(),
+            I_xt_2=i_xt[1].ravel(),
+            I_xt_3=i_xt[2].ravel(),
         )
         reasons = dict(zip(REASONS, np.bincount(reason, minlength=len(REASONS)).tolist()))
         if reasons["ok"] == 0:
