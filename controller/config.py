@@ -117,7 +117,7 @@ class PlannerConfig:
     t_min_s: float = _f(3.0, 0.1, 60.0)  # durations: lane changes take 3-6 s in naturalistic data
     t_max_s: float = _f(6.0, 0.1, 60.0)
     num_t: int = _f(20, 1, 400)  # N: durations per end distance
-    band_step_s: float = _f(0.1, 0.001, 10.0)  # spacing of the dense durations the kinematic band is found on
+    band_step_s: float = _f(0.25, 0.001, 10.0)  # spacing of the dense durations the kinematic band is found on
     v_comfort_mps: float = _f(24.0, 0.0, 100.0)
     xt_end_speed: str = _f(
         "comfort", choices=("comfort", "free")
