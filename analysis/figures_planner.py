@@ -162,7 +162,8 @@ def _grid(cands: pd.DataFrame, column: str) -> np.ndarray:
     """A column of the candidate table as an (M, N) array; row m is one end distance x_e(m)
     and its durations T(m, n), which depend on m (the kinematic band)."""
     table = cands.pivot(index="m", columns="n", values=column).sort_index().sort_index(axis=1)
-    return table.to_numpy(float)
+    grid: np.ndarray = table.to_numpy(float)
+    return grid
 
 
 def _norm(z: np.ndarray) -> Normalize:
@@ -180,7 +181,8 @@ def _excess(z: np.ndarray) -> np.ndarray:
     if not finite.size:
         return z
     excess = z - finite.min()
-    return np.maximum(excess, 1e-6 * max(float(excess[np.isfinite(excess)].max()), 1e-12))
+    floored: np.ndarray = np.maximum(excess, 1e-6 * max(float(excess[np.isfinite(excess)].max()), 1e-12))
+    return floored
 
 
 def _planner_weights(data: SweepData, run_id: str) -> dict[str, float]:
@@ -205,15 +207,11 @@ def _u_yx_curve(ax: Axes, cands: pd.DataFrame, weights: dict[str, float], chosen
     for (col, key, label), color in zip(terms, ("#1f77b4", "#2ca02c", "#9467bd")):
         if col in per_m and key in weights:
             ax.plot(per_m["x_end_m"], weights[key] * per_m[col], color=color, lw=1.0, label=f"{label} (weighted)")
-    best = per_m["U_yx"].idxmin()
-    ax.scatter([per_m.loc[best, "x_end_m"]], [per_m.loc[best, "U_yx"]], marker="v", s=60, color="black", zorder=4)
+    i = int(np.argmin(per_m["U_yx"].to_numpy()))
+    x_min, u_min = float(per_m["x_end_m"].iloc[i]), float(per_m["U_yx"].iloc[i])
+    ax.scatter([x_min], [u_min], marker="v", s=60, color="black", zorder=4)
     ax.annotate(
-        f"min at {per_m.loc[best, 'x_end_m']:.0f} m",
-        (per_m.loc[best, "x_end_m"], per_m.loc[best, "U_yx"]),
-        xytext=(0, 8),
-        textcoords="offset points",
-        ha="center",
-        fontsize=7,
+        f"min at {x_min:.0f} m", (x_min, u_min), xytext=(0, 8), textcoords="offset points", ha="center", fontsize=7
     )
     if len(chosen):
         ax.axvline(float(chosen["x_end_m"].iloc[0]), color="#d62728", lw=0.8, ls="--", label="chosen $x_e$")
