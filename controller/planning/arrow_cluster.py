@@ -136,8 +136,8 @@ def _xt_monomial_map(q: _F64, bases: tuple[_F64, _F64, _F64, _F64], w_xt: tuple[
     With c = (1, v0, v1, a0, V_des): beta = x_e E_p1 + T (v0 E_v0 + v1 E_v1) + T^2 a0 E_a0 =
     z . W with z = (x_e, T, T^2) and W linear in c, so each integral T^(1-2r) beta^T Q_r beta
     (plus -2 V x_e + V^2 T for the first) has monomial coefficients quadratic in c, and each
-    coefficient b_j = beta_j / T^j linear in c. Returns the (30, 3 * 10 * 9) map from
-    (c (x) c, c) to the coefficients (q, row, k) of 10 rows: I_xt_1..3, U_xt, b_0..b_5.
+    coefficient b_j = beta_j / T^j linear in c, i.e. c_0 c with c_0 = 1. Returns the (5, 5 * 3 * 10 * 9)
+    map G with ``c @ (c @ G)`` the coefficients (q, row, k) of 10 rows: I_xt_1..3, U_xt, b_0..b_5.
     """
     e_p1, e_v0, e_v1, e_a0 = bases
     w_of_c = np.zeros((5, 3, 6))  # W = sum_c c_c w_of_c[c]
@@ -156,10 +156,10 @@ def _xt_monomial_map(q: _F64, bases: tuple[_F64, _F64, _F64, _F64], w_xt: tuple[
     for a in range(3):
         for j in range(6):
             lin[:, j, zq[a], zk[a] - j + 5] += w_of_c[:, a, j]
-    out = np.zeros((30, 3, 10, 9))  # (c (x) c then c, q, row, k + 5)
-    out[:25, :, :4] = quad.reshape(25, 4, 3, 9).transpose(0, 2, 1, 3)
-    out[25:, :, 4:] = lin.transpose(0, 2, 1, 3)
-    return out.reshape(30, -1)
+    out = np.zeros((5, 5, 3, 10, 9))  # (c, d, q, row, k + 5): the coefficients are c^T out c
+    out[:, :, :, :4] = quad.transpose(0, 1, 3, 2, 4)
+    out[0, :, :, 4:] = lin.transpose(0, 2, 1, 3)  # linear in c = c_0 c with c_0 = 1
+    return out.reshape(5, -1)
 
 
 class ArrowClusterPlanner:
@@ -214,16 +214,22 @@ class ArrowClusterPlanner:
         accel = (-vehicle.max_decel_mps2, vehicle.max_accel_mps2)
         low = np.where(orders == 1, speed[0], accel[0])[:, None]
         high = np.where(orders == 1, speed[1], accel[1])[:, None]
-        self._band_lo = np.where(h > 0, low, high) / h  # (rows, J): x_e's lower end from this bound ...
-        self._band_hi = np.where(h > 0, high, low) / h  # ... and its upper end
-        self._band_f = (band_f / h).reshape(3, -1)  # (3, rows * J)
-        self._band_rows = h.shape
-        self._frac_m = spread(0.0, 1.0, M)  # bin centres: x_e across the band, T across each x_e.s durations
-        self._frac_n = spread(0.0, 1.0, N)
+        # laid out (J, rows + 1): a reduction per duration over contiguous rows; the last column is
+        # eq. 5's d_min / d_max (no dependence on the state)
+        J = t_j.size
+        self._band_lo = np.concatenate([(np.where(h > 0, low, high) / h).T, np.full((J, 1), planner.d_min_m)], axis=1)
+        self._band_hi = np.concatenate([(np.where(h > 0, high, low) / h).T, np.full((J, 1), planner.d_max_m)], axis=1)
+        f_t = np.concatenate([(band_f / h).transpose(0, 2, 1), np.zeros((3, J, 1))], axis=2)
+        self._band_f = f_t.reshape(3, -1)  # (3, J * (rows + 1))
+        self._band_shape = self._band_lo.shape
+        self._t_ab = np.empty((M, 2))  # (T_a, T_b) per end distance
+        # bin centres (plan.spread) as weights of (lo, hi): x_e across the band, T across each x_e's durations
+        self._frac_m, self._frac_n = (np.stack([1.0 - f, f]) for f in (spread(0.0, 1.0, M), spread(0.0, 1.0, N)))
+        self._frac_m = self._frac_m.T  # (M, 2)
 
         # --- losses (eqs 9-10) in closed form: int_0^D (p^(r))^2 = D^(1-2r) beta^T Q_r(1) beta
         q = np.stack([quintic.q_matrix(1.0, r) for r in (1, 2, 3)])  # (3, 6, 6)
-        self._arc_d1 = np.stack([quintic.evaluate(np.eye(6)[i], g.arc_u, order=1) for i in range(6)])  # (6, G)
+        arc_d1 = np.stack([quintic.evaluate(np.eye(6)[i], g.arc_u, order=1) for i in range(6)])  # (6, G): d u^j/du
         self._w_yx = np.array([planner.w_yx_1, planner.w_yx_2, planner.w_yx_3])
         self._xe_pow = np.arange(2.0, -6.0, -1.0)  # x_e^2 .. x_e^-5
         self._yx_map = _yx_monomial_map(q, self._e_y, self._xe_pow)
@@ -233,7 +239,7 @@ class ArrowClusterPlanner:
         perm = [1, 2, 3, 4, 5, 0]
         d_cat = np.stack([quintic.derivative_matrix(r)[:, perm] for r in range(3)])  # (3, 6, 6)
         d_cat[0] *= sy
-        self._d_flat = d_cat.transpose(1, 0, 2).reshape(6, 18)
+        self._d_arc = np.concatenate([d_cat.transpose(1, 0, 2).reshape(6, 18), arc_d1], axis=1)  # (6, 18 + G)
 
         # --- buffers, sample layout (k, m, n) = (k, candidate). Buffers that are dead by the time
         # the next stage starts are reused (the working set stays near the L2 cache size):
@@ -244,7 +250,8 @@ class ArrowClusterPlanner:
         self._lhs = np.empty((3, K, 3), dtype=dt)  # per order: (h, g, g') at the samples
         self._rhs_d = np.empty((2, 3, M, N), dtype=dt)  # x': (x_e/T, 1, T); x'': (x_e/T^2, 1/T, 1)
         self._rhs_d[0, 1] = self._rhs_d[1, 2] = 1.0
-        self._rhs_o = np.empty((5, M, N), dtype=dt)  # x and the obstacles: (x_e, T, T^2, 1, x_e/T)
+        self._n_cols = 5 if self._free_end else 4  # x_e/T enters the post rows only with a free end speed
+        self._rhs_o = np.empty((self._n_cols, M, N), dtype=dt)  # x and the obstacles: (x_e, T, T^2, 1[, x_e/T])
         self._rhs_o[3] = 1.0
         self._rhs_u = np.empty((M, 3, N), dtype=dt)  # u = x/x_e: (1, T/x_e, T^2/x_e)
         self._rhs_u[:, 0] = 1.0
@@ -264,7 +271,7 @@ class ArrowClusterPlanner:
         # column 1 (times -s_x t/T) and its start gap column 3
         self._t_over_T = np.concatenate([-sx * s, np.full(P, -sx)])
         self._tau_col = np.concatenate([np.zeros(K), -sx * g.post_tau_s])
-        self._lhs_base = np.zeros((kx, 5))
+        self._lhs_base = np.zeros((kx, self._n_cols))
         self._lhs_base[K:, 0] = sx
 
         self._fails = np.empty((len(REASONS), M, N), dtype=bool)  # REASONS[1:] rows, then "ok" = True
@@ -292,7 +299,7 @@ class ArrowClusterPlanner:
             for spare in (self._pow[:5].reshape(-1), self._kin.reshape(-1))
         )
         self._b1, self._b2 = (np.empty(shape, dtype=bool) for _ in range(2))
-        self._obs_lhs = np.empty((count, self._kx, 5), dtype=self._dt)
+        self._obs_lhs = np.empty((count, self._kx, self._n_cols), dtype=self._dt)
         self._obs_cap = count
 
     def plan(
@@ -355,7 +362,8 @@ class ArrowClusterPlanner:
         np.matmul(self._x_tab, mix, out=self._lhs)
         rd, ro, ru = self._rhs_d, self._rhs_o, self._rhs_u
         np.multiply(xe_c, tp[:, 4], out=rd[0, 0])
-        np.copyto(ro[4], rd[0, 0])
+        if self._free_end:
+            np.copyto(ro[4], rd[0, 0])
         np.copyto(rd[0, 2], t_e)
         np.multiply(xe_c, tp[:, 3], out=rd[1, 0])
         np.copyto(rd[1, 1], tp[:, 4])
@@ -370,7 +378,8 @@ class ArrowClusterPlanner:
         np.multiply(p[3], p[0], out=p[4])
         c_y = np.array([[y_s, y_target_m, 0.0, 0.0], [0.0, 0.0, yp_s, 0.0], [0.0, 0.0, 0.0, ypp_s]])
         alpha = xp[:, 2::-1] @ (c_y @ self._e_y)  # (M, 6) normalised in u: (1, x_e, x_e^2) times the values
-        a3 = ((alpha @ self._d_flat).reshape(M, 3, 6) * xp[:, 2:5, None]).astype(dt)
+        rows_y = alpha @ self._d_arc  # (M, 18 + G): the y, y', y'' rows in the buffer's power order, y' at the nodes
+        a3 = (rows_y[:, :18].reshape(M, 3, 6) * xp[:, 2:5, None]).astype(dt)
         np.matmul(a3, p.transpose(1, 0, 2), out=self._y_mk)
         y_mk = self._y_mk.reshape(M, 3, K, N)
         np.copyto(self._ys[:K], y_mk[:, 0].transpose(1, 0, 2))
@@ -385,7 +394,7 @@ class ArrowClusterPlanner:
 
         # 3. score: closed forms and the arc length (float64)
         a_coef = alpha * xp[:, 2:]  # alpha_j / x_e^j
-        i_yx = self._yx_integrals(alpha, x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
+        i_yx = self._yx_integrals(rows_y[:, 18:], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
         u_yx = self._w_yx @ i_yx
         i_xt, u_xt, b_coef = self._xt_integrals(xp, v0, v1, a0, desired_speed_mps)
         u_risk = risk_term(d_min.astype(float)).sum(axis=0) if d_min is not None else np.zeros((M, N))
@@ -412,9 +421,9 @@ class ArrowClusterPlanner:
     def _sample(self, v0: float, a0: float, v1: float) -> tuple[_F64, _F64]:
         """Stage 1: x_e (M,) and T (M, N) in the kinematic band (module docstring)."""
         cfg, t_j = self.cfg, self.grid.band_t_s
-        f = (np.array([v0, v1, a0]) @ self._band_f).reshape(self._band_rows)
-        lo = (self._band_lo - f).max(axis=0, initial=cfg.d_min_m)  # (J,) end distances duration T_j can drive
-        hi = (self._band_hi - f).min(axis=0, initial=cfg.d_max_m)
+        f = (np.array([v0, v1, a0]) @ self._band_f).reshape(self._band_shape)
+        lo = np.maximum.reduce(self._band_lo - f, axis=1)  # (J,) the end distances duration T_j can drive
+        hi = np.minimum.reduce(self._band_hi - f, axis=1)
         drivable = lo <= hi
         if not drivable.all():
             if not drivable.any():
@@ -423,19 +432,20 @@ class ArrowClusterPlanner:
         # farthest end of any duration up to T_j, nearest end of any duration from T_j on
         far = np.maximum.accumulate(hi)
         near = np.minimum.accumulate(lo[::-1])[::-1]
-        x_e = near[0] + (far[-1] - near[0]) * self._frac_m
-        t_a = np.interp(x_e, far, t_j)  # the shortest duration that reaches x_e
-        t_b = np.interp(x_e, near, t_j)  # the longest that can stop short of it
-        return x_e, t_a[:, None] + (t_b - t_a)[:, None] * self._frac_n
+        x_e = self._frac_m @ np.array([near[0], far[-1]])  # bin centres of [near[0], far[-1]]
+        t_ab = self._t_ab
+        t_ab[:, 0] = np.interp(x_e, far, t_j)  # the shortest duration that reaches x_e
+        t_ab[:, 1] = np.interp(x_e, near, t_j)  # the longest that can stop short of it
+        return x_e, t_ab @ self._frac_n
 
-    def _yx_integrals(self, alpha: _F64, x_e: _F64, xp: _F64, c_y: _F64) -> _F64:
+    def _yx_integrals(self, dy_du: _F64, x_e: _F64, xp: _F64, c_y: _F64) -> _F64:
         """(arc length, int y''^2 dx, int y'''^2 dx) per m, (3, M).
 
-        ``alpha`` (M, 6) normalised in u = x/x_e; ``c_y`` = (y_s, y_t, y'_s, y''_s). The two
+        ``dy_du`` (M, G): dy/du at the arc-length nodes (u = x/x_e); ``c_y`` = (y_s, y_t, y'_s, y''_s). The two
         squared-derivative integrals are x_e^(1-2r) v^T G_r v with v = (y_s, y_t, x_e y'_s,
         x_e^2 y''_s): a Laurent polynomial in x_e whose coefficients are quadratic in c_y.
         """
-        slope = (alpha @ self._arc_d1) * xp[:, 3:4]  # y' at the quadrature nodes, (M, G)
+        slope = dy_du * xp[:, 3:4]  # y' = (dy/du) / x_e at the quadrature nodes, (M, G)
         arc = x_e * (np.sqrt(1.0 + slope * slope) @ self.grid.arc_w)
         curv = (np.outer(c_y, c_y).ravel() @ self._yx_map).reshape(2, -1) @ xp.T  # (2, M)
         return np.concatenate([arc[None], curv])
@@ -448,7 +458,7 @@ class ArrowClusterPlanner:
         """
         M, _, N = self._t_pow.shape
         c = np.array([1.0, v0, v1, a0, v_des])
-        g = np.concatenate([np.outer(c, c).ravel(), c]) @ self._xt_map  # (3 * 10 * 9,) by x_e power
+        g = c @ (c @ self._xt_map).reshape(5, -1)  # (3 * 10 * 9,) by x_e power
         rows = (xp[:, 2::-1] @ g.reshape(3, 90)).reshape(M, 10, 9) @ self._t_pow  # (M, 10, N)
         losses = np.ascontiguousarray(rows[:, :4].transpose(1, 0, 2))
         return losses[:3], losses[3], rows[:, 4:].transpose(0, 2, 1).reshape(M * N, 6)
@@ -496,16 +506,18 @@ class ArrowClusterPlanner:
         # Gap rule, front bumpers: violation if -(L_o + gap + tg v_AV) < dx < L_AV + gap + tg v_o;
         # with dxr = dx + (L_o + gap) (scaled): dxr > -tg v_AV and dxr < hi + (L_o + gap).
         front = veh.length_m + cfg.safety_gap_m
-        rows = []
+        rows, lateral = [], False
         for o in obstacles:
             ob = o.state
             rear_o = sx * (o.length_m + cfg.safety_gap_m)
+            vy = ob.speed_mps * math.sin(ob.heading_rad)
+            lateral = lateral or vy != 0.0
             rows.append(
                 (
                     ob.speed_mps * math.cos(ob.heading_rad),
                     rear_o - sx * (ob.x_m - start.x_m),
                     sy * ob.y_m,
-                    sy * ob.speed_mps * math.sin(ob.heading_rad),
+                    sy * vy,
                     sx * (front + tg * ob.speed_mps) + rear_o,
                     (sy * (0.5 * (veh.width_m + o.width_m) + cfg.lateral_margin_m)) ** 2,
                     rear_o,
@@ -518,9 +530,10 @@ class ArrowClusterPlanner:
         base[:K, :3] = sx * self._lhs[0]
         # the AV after T: x_e + v1 tau with v1 = (x_e/T, 1, T) . v1_of
         tau = sx * self.grid.post_tau_s
-        base[K:, 1], base[K:, 3], base[K:, 4] = v1_of[2] * tau, v1_of[1] * tau, v1_of[0] * tau
+        base[K:, 1], base[K:, 3] = v1_of[2] * tau, v1_of[1] * tau
+        if self._free_end:
+            base[K:, 4] = v1_of[0] * tau
         lhs = self._obs_lhs[:n_obs]
-        lateral = bool(par[:, 3].any())
         const_v = cfg.prediction == "constant_velocity"
         if lateral or not const_v:
             self._pred_t[:K] = self.grid.s[:, None, None] * t_e
@@ -548,7 +561,7 @@ class ArrowClusterPlanner:
         neg_tv[K:] = -sx * tg * v_end
         dxr, dy = self._dx[:n_obs], self._dy[:n_obs]
         b1, b2 = self._b1[:n_obs], self._b2[:n_obs]
-        np.matmul(lhs, self._rhs_o.reshape(5, M * N), out=dxr.reshape(n_obs, kx, M * N))
+        np.matmul(lhs, self._rhs_o.reshape(-1, M * N), out=dxr.reshape(n_obs, kx, M * N))
         if x_obs is not None:
             dxr -= x_obs.astype(dt)
         np.subtract(self._ys, np.asarray(y_obs).astype(dt), out=dy)

@@ -90,7 +90,8 @@ def test_commit_keeps_the_path_when_no_way_back_is_safe(tmp_path):
     """Half in the main lane, the plan turned unsafe (a slow ramp vehicle merged ahead) and no
     way back was left: the AV keeps its path and brakes instead of stopping across the
     lane line past the ramp end (which it did before the commit phase)."""
-    sc, s, steps, events = _run("imperfect", tmp_path, distance_m=3.0, seed=0, overrides=["demand.sigma=0.5"])
+    # 5 m: a run where it happens with the kinematic-band planner (with the printed grid it was 3 m)
+    sc, s, steps, events = _run("imperfect", tmp_path, distance_m=5.0, seed=0, overrides=["demand.sigma=0.5"])
     assert "commit" in set(events["kind"]) and s["commits"] >= 1
     assert s["merged"] is True and s["end_reason"] == "road_end"
     _safe(s)
