@@ -81,6 +81,7 @@ from controller.planning.plan import (
     ClusterGrid,
     Plan,
     QuinticTrajectory,
+    crossing_bound,
     gap_conflict,
     paper_grid,
     remainder_is_safe,
@@ -346,7 +347,10 @@ class ArrowClusterPlanner:
         _, v0, a0 = xt_start(start, wheelbase_m=self.vehicle.wheelbase_m)
 
         # 1. sample: x_e (M,), T (M, N); their powers
-        x_e, t_e = self._sample(v0, a0, v1)
+        c_y = np.array([[y_s, y_target_m, 0.0, 0.0], [0.0, 0.0, yp_s, 0.0], [0.0, 0.0, 0.0, ypp_s]])
+        a_y = c_y @ self._e_y  # alpha = (1, x_e, x_e^2) @ a_y, normalised in u = x/x_e
+        x_e_max = self._x_e_max(a_y, x_limit_m - start.x_m, clear_y_m, 1.0 if y_target_m >= y_s else -1.0)
+        x_e, t_e = self._sample(v0, a0, v1, x_e_max)
         xp = x_e[:, None] ** self._xe_pow  # (M, 8): x_e^2 .. x_e^-5
         tp = self._t_pow  # (M, 9, N): T^-5 .. T^3
         tp[:, 6] = t_e
@@ -376,8 +380,7 @@ class ArrowClusterPlanner:
         np.multiply(p[0], p[0], out=p[1])
         np.multiply(p[1], p[0:2], out=p[2:4])  # u^3, u^4
         np.multiply(p[3], p[0], out=p[4])
-        c_y = np.array([[y_s, y_target_m, 0.0, 0.0], [0.0, 0.0, yp_s, 0.0], [0.0, 0.0, 0.0, ypp_s]])
-        alpha = xp[:, 2::-1] @ (c_y @ self._e_y)  # (M, 6) normalised in u: (1, x_e, x_e^2) times the values
+        alpha = xp[:, 2::-1] @ a_y  # (M, 6)
         rows_y = alpha @ self._d_arc  # (M, 18 + G): the y, y', y'' rows in the buffer's power order, y' at the nodes
         a3 = (rows_y[:, :18].reshape(M, 3, 6) * xp[:, 2:5, None]).astype(dt)
         np.matmul(a3, p.transpose(1, 0, 2), out=self._y_mk)
@@ -418,9 +421,22 @@ class ArrowClusterPlanner:
             trajectory, t_from_s=t_from_s, obstacles=obstacles, planner=self.cfg, vehicle=self.vehicle, grid=self.grid
         )
 
-    def _sample(self, v0: float, a0: float, v1: float) -> tuple[_F64, _F64]:
-        """Stage 1: x_e (M,) and T (M, N) in the kinematic band (module docstring)."""
+    def _x_e_max(self, a_y: _F64, room: float, clear_y: float | None, toward: float) -> float:
+        """The longest end distance the ramp end allows (the reference's ``end_distance_limit``)."""
+        if not math.isfinite(room):
+            return math.inf
+        if clear_y is None:
+            return room
+        xg = self.grid.limit_x_m
+        u = np.minimum(max(room, 0.0), xg) / xg  # where the curve of end distance x is at the ramp end
+        alpha = np.stack([np.ones_like(xg), xg, xg * xg], axis=1) @ a_y  # (L, 6)
+        y_at = (alpha * u[:, None] ** np.arange(6.0)).sum(axis=1)
+        return crossing_bound(xg, toward * (y_at - clear_y))
+
+    def _sample(self, v0: float, a0: float, v1: float, x_e_max: float) -> tuple[_F64, _F64]:
+        """Stage 1: x_e (M,) and T (M, N) in the kinematic band (module docstring), x_e <= ``x_e_max``."""
         cfg, t_j = self.cfg, self.grid.band_t_s
+        self._band_hi[:, -1] = min(cfg.d_max_m, x_e_max)
         f = (np.array([v0, v1, a0]) @ self._band_f).reshape(self._band_shape)
         lo = np.maximum.reduce(self._band_lo - f, axis=1)  # (J,) the end distances duration T_j can drive
         hi = np.minimum.reduce(self._band_hi - f, axis=1)

@@ -85,7 +85,21 @@ def x_limit_fails(
     return late & (toward * (y_at - clear_y_m) < 0.0)
 
 
-ARC_LENGTH_NODES = 8  # Gauss-Legendre nodes of the arc length (eq. 9's "length"): error < 1e-7 (tests)
+ARC_LENGTH_NODES = 8  # Gauss-Legendre nodes of the arc length (eq. 9's "length"): error < 1e-5 (tests)
+LIMIT_DISTANCES = 65  # dense end distances of the ramp-end bound: 4.8 % apart from 10 to 200 m
+
+
+def crossing_bound(x_m: NDArray[np.float64], margin: NDArray[np.float64]) -> float:
+    """The end distance where the ramp-end margin first turns negative, interpolated linearly on
+    the increasing ``x_m``: inf when it never does, ``x_m[0]`` when it starts negative."""
+    bad = np.flatnonzero(margin < 0.0)
+    if bad.size == 0:
+        return math.inf
+    i = int(bad[0])
+    if i == 0:
+        return float(x_m[0])
+    f0, f1 = float(margin[i - 1]), float(margin[i])
+    return float(x_m[i - 1] + (x_m[i] - x_m[i - 1]) * f0 / (f0 - f1))
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
@@ -101,6 +115,7 @@ class ClusterGrid:
     s: NDArray[np.float64]  # (K,) normalised risk/feasibility sample times in [0, 1]
     post_tau_s: NDArray[np.float64]  # (P,) times after T of the post-horizon check
     band_t_s: NDArray[np.float64]  # (J,) dense durations T_min..T_max of the kinematic band
+    limit_x_m: NDArray[np.float64]  # (L,) dense end distances d_min..d_max (geometric) of the ramp-end bound
     arc_u: NDArray[np.float64]  # (G,) Gauss-Legendre nodes on [0, 1] (x = x_e u)
     arc_w: NDArray[np.float64]  # (G,) their weights (sum 1)
 
@@ -119,6 +134,7 @@ class ClusterGrid:
             s=np.linspace(0.0, 1.0, cfg.risk_samples),
             post_tau_s=post,
             band_t_s=np.linspace(cfg.t_min_s, cfg.t_max_s, num_band),
+            limit_x_m=np.geomspace(cfg.d_min_m, cfg.d_max_m, LIMIT_DISTANCES),
             arc_u=0.5 * (nodes + 1.0),
             arc_w=0.5 * weights,
         )

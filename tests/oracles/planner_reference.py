@@ -5,7 +5,8 @@ Written for clarity, not speed, in the stages of PythonRobotics' Frenet planner:
 1. **sample** (eqs 5-6): the (x_e, T) pairs the x-t quintic can drive from the start
    state. For every dense duration T_j of ``ClusterGrid.band_t_s`` the x-t speed and
    acceleration at each sample time are affine in x_e, so the end distances that keep
-   both within the vehicle limits form an interval [lo_j, hi_j] (within d_min..d_max).
+   both within the vehicle limits form an interval [lo_j, hi_j] (within d_min..d_max,
+   and no longer than the ramp end allows).
    The M end distances are the bin centres of the union of these intervals; each one's
    N durations run from the first to the last T_j whose interval holds it (the edge
    crossings linearly interpolated between the T_j).
@@ -27,6 +28,7 @@ the result types, so agreement between the two checks the vectorisation.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -42,6 +44,7 @@ from controller.planning.plan import (
     ClusterGrid,
     Plan,
     QuinticTrajectory,
+    crossing_bound,
     gap_conflict,
     paper_grid,
     risk_term,
@@ -56,8 +59,39 @@ def end_speed(planner: PlannerConfig, *, x_e: float, T: float, v0: float, a0: fl
     return 2.0 * x_e / T - v0 - a0 * T / 6.0 if planner.xt_end_speed == "free" else v_end
 
 
+def end_distance_limit(
+    grid: ClusterGrid, *, y_start: tuple[float, float, float], y_target_m: float, room_m: float, clear_y_m: float | None
+) -> float:
+    """The longest end distance the ramp end allows (inf: none binds).
+
+    Without ``clear_y_m`` the manoeuvre must end within ``room_m``. With it, the y-x curve of end
+    distance x must have crossed ``clear_y_m`` at ``room_m``: its margin there is
+    ``toward * (y(min(room, x)) - clear_y)``, evaluated on the dense ``grid.limit_x_m`` and
+    crossed linearly (:func:`controller.planning.plan.crossing_bound`).
+    """
+    if not math.isfinite(room_m):
+        return math.inf
+    if clear_y_m is None:
+        return room_m
+    y_s, yp_s, ypp_s = y_start
+    toward = 1.0 if y_target_m >= y_s else -1.0
+    margin = []
+    for x in grid.limit_x_m:
+        a = quintic.solve(p0=y_s, v0=yp_s, a0=ypp_s, p1=y_target_m, v1=0.0, a1=0.0, T=float(x))
+        margin.append(toward * (float(quintic.evaluate(a, min(max(room_m, 0.0), float(x)))) - clear_y_m))
+    return crossing_bound(grid.limit_x_m, np.array(margin))
+
+
 def end_distance_interval(
-    planner: PlannerConfig, vehicle: VehicleConfig, grid: ClusterGrid, *, T: float, v0: float, a0: float, v_end: float
+    planner: PlannerConfig,
+    vehicle: VehicleConfig,
+    grid: ClusterGrid,
+    *,
+    T: float,
+    v0: float,
+    a0: float,
+    v_end: float,
+    x_e_max: float,
 ) -> tuple[float, float]:
     """The x_e for which the x-t quintic of duration T keeps speed and acceleration within the limits.
 
@@ -65,7 +99,7 @@ def end_distance_interval(
     once with x_e = 0 and once with x_e = 1. Where x^(r) does not depend on x_e (t = 0, x'' at
     t = T and T/2, x' at t = T unless the end speed is free) the sample sets no bound.
     """
-    lo, hi = planner.d_min_m, planner.d_max_m
+    lo, hi = planner.d_min_m, min(planner.d_max_m, x_e_max)
     ends = [end_speed(planner, x_e=x, T=T, v0=v0, a0=a0, v_end=v_end) for x in (0.0, 1.0)]
     at_zero = quintic.solve(p0=0.0, v0=v0, a0=a0, p1=0.0, v1=ends[0], a1=0.0, T=T)
     at_one = quintic.solve(p0=0.0, v0=v0, a0=a0, p1=1.0, v1=ends[1], a1=0.0, T=T)
@@ -82,13 +116,23 @@ def end_distance_interval(
 
 
 def sample(
-    planner: PlannerConfig, vehicle: VehicleConfig, grid: ClusterGrid, *, v0: float, a0: float, v_end: float
+    planner: PlannerConfig,
+    vehicle: VehicleConfig,
+    grid: ClusterGrid,
+    *,
+    v0: float,
+    a0: float,
+    v_end: float,
+    x_e_max: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Stage 1: end distances x_e (M,) and durations T (M, N) that fit the kinematics."""
+    """Stage 1: end distances x_e (M,) and durations T (M, N) that fit the kinematics (and end
+    distances up to ``x_e_max``, what the ramp end allows)."""
     M, N = grid.shape
     t_j = [float(T) for T in grid.band_t_s]
     J = len(t_j)
-    bands = [end_distance_interval(planner, vehicle, grid, T=T, v0=v0, a0=a0, v_end=v_end) for T in t_j]
+    bands = [
+        end_distance_interval(planner, vehicle, grid, T=T, v0=v0, a0=a0, v_end=v_end, x_e_max=x_e_max) for T in t_j
+    ]
     drivable = [lo <= hi for lo, hi in bands]
     if not any(drivable):
         return paper_grid(planner)
@@ -146,7 +190,10 @@ def plan_reference(
     w_yx = (planner.w_yx_1, planner.w_yx_2, planner.w_yx_3)
     w_xt = (planner.w_xt_1, planner.w_xt_2, planner.w_xt_3)
 
-    x_end, t_end = sample(planner, vehicle, grid, v0=v0, a0=a0, v_end=vc)  # 1. sample
+    x_e_max = end_distance_limit(  # 1. sample
+        grid, y_start=(y_s, yp_s, ypp_s), y_target_m=y_target_m, room_m=x_limit_m - start.x_m, clear_y_m=clear_y_m
+    )
+    x_end, t_end = sample(planner, vehicle, grid, v0=v0, a0=a0, v_end=vc, x_e_max=x_e_max)
     M, N = grid.shape
     cols: dict[str, list] = {c: [] for c in CandidateTable.COLUMNS}
     a_all, b_all = [], []

@@ -15,8 +15,8 @@ from controller.domain.state import Neighbour, VehicleState
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
 from controller.planning.arrow_cluster import REASONS, ArrowClusterPlanner, QuinticTrajectory
-from controller.planning.plan import paper_grid
-from tests.oracles.planner_reference import plan_reference
+from controller.planning.plan import ClusterGrid, paper_grid
+from tests.oracles.planner_reference import end_distance_limit, plan_reference
 
 VEH = VehicleConfig()
 SMALL = dataclasses.replace(PlannerConfig(), num_d=7, num_t=6, risk_samples=25, post_samples=4)
@@ -306,30 +306,43 @@ def test_without_traffic_the_cheapest_feasible_candidate_wins_inside_the_grid():
 # --- feasibility ----------------------------------------------------------------------------------
 
 
-def test_end_beyond_x_limit_is_infeasible():
+def test_candidates_end_within_the_x_limit_and_none_when_nothing_fits():
+    """The ramp end is part of the state: the band's end distances stop at x_limit (so no
+    candidate is spent beyond it); with 5 m left nothing can be driven, and every candidate
+    (eq. 6's printed grid) fails on it."""
     planner = ArrowClusterPlanner(SMALL, VEH)
+    free = planner.plan(RAMP_START, **_kwargs(x_limit_m=math.inf)).candidates
     plan = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 100.0))
     c = plan.candidates
-    beyond = RAMP_START.x_m + c.x_end_m > RAMP_START.x_m + 100.0
-    assert beyond.any() and np.all(c.reason[beyond] == REASONS.index("x_limit"))
-    assert plan.ok and c.x_end_m[plan.chosen] <= 100.0
-    none = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 10.0))
+    assert free.x_end_m.max() > 100.0 >= c.x_end_m.max()
+    assert plan.ok and plan.reasons["x_limit"] == 0
+    none = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 5.0))
     assert not none.ok and none.trajectory is None and none.chosen is None
     assert none.reasons["x_limit"] == c.m.size
 
 
 def test_ramp_end_needs_only_the_crossing_of_the_lane_line():
+    """With the crossing rule the candidates may end after the lane does, up to the end distance
+    whose curve just reaches the line there; the check stays exact on either side of it."""
     planner = ArrowClusterPlanner(SMALL, VEH)
     limit = RAMP_START.x_m + 80.0
-    strict = planner.plan(RAMP_START, **_kwargs(x_limit_m=limit))
+    strict = planner.plan(RAMP_START, **_kwargs(x_limit_m=limit)).candidates
     crossing = planner.plan(RAMP_START, **_kwargs(x_limit_m=limit, clear_y_m=-0.75))
     c = crossing.candidates
+    assert strict.x_end_m.max() <= 80.0 < c.x_end_m.max()
     late = RAMP_START.x_m + c.x_end_m > limit
-    assert crossing.reasons["x_limit"] < strict.reasons["x_limit"]
-    # every admitted late candidate is above the line at the lane end; every rejected one below
-    for idx in np.flatnonzero(late):
-        y_at = float(np.polynomial.polynomial.polyval(limit - RAMP_START.x_m, c.yx_coeffs[c.m[idx]]))
-        assert (c.reason[idx] == REASONS.index("x_limit")) == (y_at < -0.75)
+    assert late.sum() > c.m.size // 2 and crossing.ok
+    y_at = np.array([np.polynomial.polynomial.polyval(limit - RAMP_START.x_m, c.yx_coeffs[m]) for m in c.m])
+    assert np.all((c.reason == REASONS.index("x_limit")) == (late & (y_at < -0.75)))
+    assert (c.reason == REASONS.index("x_limit")).sum() <= c.shape[1]  # at most the row at the bound's edge
+    # the bound: the curve of the longest end distance allowed reaches the line at the lane end
+    room = limit - RAMP_START.x_m
+    x_max = end_distance_limit(
+        ClusterGrid.from_config(SMALL), y_start=(-3.5, 0.0, 0.0), y_target_m=0.0, room_m=room, clear_y_m=-0.75
+    )
+    assert c.x_end_m.max() <= x_max
+    a = quintic.solve(p0=-3.5, v0=0.0, a0=0.0, p1=0.0, v1=0.0, a1=0.0, T=x_max)
+    assert quintic.evaluate(a, room) == pytest.approx(-0.75, abs=0.01)  # linear interpolation, 4.8 % steps
 
 
 def test_end_speed_override_sets_the_x_t_end_condition():
