@@ -266,7 +266,8 @@ class ArrowClusterPlanner:
         self._q_buf, self._r_buf, self._t_buf = (flat[i * E : (i + 1) * E].reshape(K, M, N) for i in range(3))
         self._neg_tv = flat[: kx * C].reshape(kx, M, N)  # -s_x t_gap v_AV (after the motion stage)
         self._ys = np.empty((kx, M, N), dtype=dt)  # y~, post rows = y_target
-        self._pred_t = np.empty((kx, M, N))  # prediction times t_k = T s_k, then T + tau_p
+        self._pred_t = np.empty((kx, M, N))  # prediction times t_k = T s_k, then T + tau_p (predict())
+        self._pred_t32 = np.empty((kx, M, N), dtype=dt)  # the same for obstacles moving sideways
         self._t_pow = np.ones((M, 9, N))  # T^-5 .. T^3 per candidate (float64, the losses)
         # obstacle rows: dx~ + rear~ = lhs . (x_e, T, T^2, 1); the obstacle's speed enters
         # column 1 (times -s_x t/T) and its start gap column 3
@@ -551,19 +552,17 @@ class ArrowClusterPlanner:
             base[K:, 4] = v1_of[0] * tau
         lhs = self._obs_lhs[:n_obs]
         const_v = cfg.prediction == "constant_velocity"
-        if lateral or not const_v:
-            self._pred_t[:K] = self.grid.s[:, None, None] * t_e
-            self._pred_t[K:] = t_e + self.grid.post_tau_s[:, None, None]
+        times = self._pred_t if not const_v else self._pred_t32 if lateral else None
+        if times is not None:  # the prediction times t_k = T s_k, then T + tau_p
+            np.multiply(self.grid.s[:, None, None], t_e, out=times[:K])
+            np.add(t_e, self.grid.post_tau_s[:, None, None], out=times[K:])
+        y_obs: NDArray[np.floating[Any]] | None
         if const_v:  # affine in t: dxr = lhs . (x_e, T, T^2, 1) with the obstacle's motion in lhs
             vx = par[:, 0, None]
             lhs[:] = base
             lhs[:, :, 1] += vx * self._t_over_T
             lhs[:, :, 3] += par[:, 1, None] + vx * self._tau_col
-            y_obs = (
-                (par[:, 2:3, None, None] + par[:, 3:4, None, None] * self._pred_t)
-                if lateral
-                else par[:, 2].reshape(col)
-            )
+            y_obs = None if lateral else par[:, 2].reshape(col)  # lateral motion: dy below, in place
             hi, x_obs = par[:, 4].reshape(col), None
         else:
             pred = predict(obstacles, self._pred_t, model=cfg.prediction)
@@ -580,7 +579,13 @@ class ArrowClusterPlanner:
         np.matmul(lhs, self._rhs_o.reshape(-1, M * N), out=dxr.reshape(n_obs, kx, M * N))
         if x_obs is not None:
             dxr -= x_obs.astype(dt)
-        np.subtract(self._ys, np.asarray(y_obs).astype(dt), out=dy)
+        if y_obs is None:  # dy~ = y~ - y~0 - vy~ t
+            assert times is not None
+            np.multiply(par[:, 3].reshape(col).astype(dt), times, out=dy)
+            np.subtract(self._ys, dy, out=dy)
+            dy -= par[:, 2].reshape(col).astype(dt)
+        else:
+            np.subtract(self._ys, y_obs.astype(dt), out=dy)
         np.multiply(dy, dy, out=dy)  # dy~^2 from here on
         np.less(dy, w2, out=b1)
         np.less(dxr, np.asarray(hi).astype(dt), out=b2)
