@@ -368,12 +368,12 @@ class ArrowClusterPlanner:
         rd, ro, ru = self._rhs_d, self._rhs_o, self._rhs_u
         np.multiply(xe_c, tp[:, 4], out=rd[0, 0])
         if self._free_end:
-            np.copyto(ro[4], rd[0, 0])
-        np.copyto(rd[0, 2], t_e)
+            ro[4] = rd[0, 0]
+        rd[0, 2] = t_e
         np.multiply(xe_c, tp[:, 3], out=rd[1, 0])
-        np.copyto(rd[1, 1], tp[:, 4])
-        np.copyto(ro[0], xe_c)
-        np.copyto(ro[1:3], tp[:, 6:8].transpose(1, 0, 2))
+        rd[1, 1] = tp[:, 4]
+        ro[0] = xe_c
+        ro[1:3] = tp[:, 6:8].transpose(1, 0, 2)
         np.multiply(tp[:, 6:8], inv_xe[:, :, None], out=ru[:, 1:])
         np.matmul(self._lhs[1:], rd.reshape(2, 3, M * N), out=self._xd_xdd.reshape(2, K, M * N))
         p = self._pow
@@ -386,8 +386,8 @@ class ArrowClusterPlanner:
         a3 = (rows_y[:, :18].reshape(M, 3, 6) * xp[:, 2:5, None]).astype(dt)
         np.matmul(a3, p.transpose(1, 0, 2), out=self._y_mk)
         y_mk = self._y_mk.reshape(M, 3, K, N)
-        np.copyto(self._ys[:K], y_mk[:, 0].transpose(1, 0, 2))
-        np.copyto(self._yd, y_mk[:, 1:].transpose(1, 2, 0, 3))
+        self._ys[:K] = y_mk[:, 0].transpose(1, 0, 2)
+        self._yd[...] = y_mk[:, 1:].transpose(1, 2, 0, 3)
         self._ys[K:] = self._sy * y_target_m
 
         # 4. check (motion and traffic; the risk distances come out of the traffic stage)
