@@ -6,9 +6,11 @@ state. For a duration T, x' and x'' of the x-t quintic are affine in x_e at ever
 sample time, so the end distances that keep speed in [v_min, v_max] and acceleration
 in [-decel, accel] at the samples form one interval; it is found on the dense
 durations ``ClusterGrid.band_t_s`` (T_min..T_max every ``band_step_s``), within the
-outer bounds d_min..d_max of eq. 5. The M end distances are the bin centres of the
-union of these intervals; for each, the N durations run from the shortest to the
-longest dense duration that reaches it (the crossings interpolated linearly). So
+outer bounds d_min..d_max of eq. 5 and no longer than the ramp end allows (``x_limit_m``,
+or with ``clear_y_m`` where the y-x curve still crosses that line by it). The M end
+distances are the bin centres of the union of these intervals; for each, the N
+durations are the bin centres from the shortest duration that reaches it to the longest
+that can stop short of it (crossings interpolated between the dense durations). So
 every candidate is a lane change a car can drive, both a fast one (accelerating,
 ending far ahead: the gap ahead of a main-lane vehicle) and a slow one (braking,
 ending short: the gap behind it), and the loss and the checks pick among them.
@@ -19,7 +21,9 @@ driven (no dense duration admits any x_e): the grid of eq. 6 as printed
 Candidates (eq. 7): one y(x) quintic per m, from the state's (y_s, tan(phi),
 curvature) to (y_target, 0, 0) at x_e(m) (so w = y_target - y_s, which lets a
 replan mid-manoeuvre use the same code); one x(t) quintic per pair (m, n), from
-(0, v cos(phi), x'') to (x_e(m), v_comfort, 0) at T(m, n).
+(0, v cos(phi), x'') to (x_e(m), v1, 0) at T(m, n), with v1 eq. 7's v_comfort (the
+``v_end_mps`` of the call) or, with ``xt_end_speed = "free"``, ``2 x_e/T - v0 - a0 T/6``
+(the minimum-jerk end speed: the end speed is then sampled with (x_e, T)).
 
 Losses, U_total (8) of U_yx (9), U_xt (10) and U_risk (11):
 ``U_yx = w_yx_1 S + w_yx_2 int_0^x_e y''^2 dx + w_yx_3 int_0^x_e y'''^2 dx`` with S the
@@ -37,7 +41,7 @@ Feasibility, one reason per candidate in the order of :data:`REASONS` (first
 failing wins): the end beyond ``x_limit_m``; speed, tangential acceleration,
 curvature (steering) and lateral acceleration limits at the samples
 (:class:`controller.domain.bicycle.Limits`); collision: at a sample (and ``post_samples``
-more over ``post_horizon_s`` after T, at v_comfort on y_target) the AV and an
+more over ``post_horizon_s`` after T, at its end speed on y_target) the AV and an
 obstacle overlap laterally (|dy| < half-sum of widths + ``lateral_margin_m``) with
 a bumper-to-bumper gap below ``safety_gap_m + safety_time_gap_s * v_behind``.
 Positions are front bumpers (SUMO's convention); the overlap test ignores the
@@ -49,7 +53,9 @@ values: in normalised time s = t/T, ``beta = x_e E_p1 + T v0 E_v0 + T v1 E_v1 + 
 (fixed unit solutions E), so at the fixed sample times ``x^(r)(s_k) = T^-r (x_e h_k +
 T g_k + T^2 g'_k)``: a (K, 3) matrix per call times three (M, N) columns per order, one
 matmul (the obstacles' constant-velocity motion, affine in t = T s_k, folds into the
-same product). The band is the same algebra on the dense durations. The y-x side
+same product). The band is the same algebra on the dense durations; U_xt, its
+integrals and the coefficients b are monomials x_e^q T^k (one precomputed map), U_yx's
+curvature terms likewise in x_e, its arc length an 8-node Gauss-Legendre sum. The y-x side
 depends on m only, as in the paper: ``alpha(m) = (y_s, y_t, x_e y'_s, x_e^2 y''_s) . E_y``
 in u = x/x_e; y(x(t_k)) needs the powers of u and one batched matmul over m. The
 sample arithmetic runs in ``sample_dtype`` (float32 by default: positions are relative

@@ -174,7 +174,7 @@ class QuinticTrajectory:
     b: NDArray[np.float64]  # (6,) ascending in t - t0; b[0] = 0
     x_end_m: float  # x_e, relative to x0
     t_end_s: float  # T, duration
-    v_end_mps: float  # speed kept after T (v_comfort)
+    v_end_mps: float  # the x-t end speed x'(T), kept after T
     wheelbase_m: float
 
     def sample(self, t_rel_s: float) -> VehicleState:

@@ -161,6 +161,19 @@ def _between(t0: float, t1: float, f0: float, f1: float, f: float) -> float:
     return t0 if f1 == f0 else t0 + (t1 - t0) * (f - f0) / (f1 - f0)
 
 
+def candidate_motion(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(x - x_s, y, speed, tangential acceleration, curvature) of the candidate y(x) = ``a``,
+    x(t) = ``b`` at the times ``t``."""
+    xr = quintic.evaluate(b, t)
+    v, acc, kappa = motion_along_path(
+        x_dot_mps=quintic.evaluate(b, t, 1),
+        x_ddot_mps2=quintic.evaluate(b, t, 2),
+        slope=quintic.evaluate(a, xr, 1),
+        slope_dx_per_m=quintic.evaluate(a, xr, 2),
+    )
+    return xr, quintic.evaluate(a, xr), v, acc, kappa
+
+
 def arc_length(a: np.ndarray, x_e: float, grid: ClusterGrid) -> float:
     """int_0^x_e sqrt(1 + y'(x)^2) dx by Gauss-Legendre quadrature on x = x_e u."""
     slope = quintic.evaluate(a, x_e * grid.arc_u, 1)
@@ -219,14 +232,7 @@ def plan_reference(
             )
             u_xt = sum(w * i for w, i in zip(w_xt, i_xt))
             t = T * grid.s
-            xr = quintic.evaluate(b, t)
-            y = quintic.evaluate(a, xr)
-            v, acc, kappa = motion_along_path(
-                x_dot_mps=quintic.evaluate(b, t, 1),
-                x_ddot_mps2=quintic.evaluate(b, t, 2),
-                slope=quintic.evaluate(a, xr, 1),
-                slope_dx_per_m=quintic.evaluate(a, xr, 2),
-            )
+            xr, y, v, acc, kappa = candidate_motion(a, b, t)
             u_risk, hit = 0.0, False  # 3. score risk (eq. 11) and 4. the collision rule
             if obstacles:
                 pred = predict(obstacles, t, model=planner.prediction)

@@ -10,13 +10,13 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from controller.config import PlannerConfig, VehicleConfig
-from controller.domain.bicycle import Limits, motion_along_path
+from controller.domain.bicycle import Limits
 from controller.domain.state import Neighbour, VehicleState
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
 from controller.planning.arrow_cluster import REASONS, ArrowClusterPlanner, QuinticTrajectory
 from controller.planning.plan import ClusterGrid, paper_grid
-from tests.oracles.planner_reference import end_distance_limit, plan_reference
+from tests.oracles.planner_reference import candidate_motion, end_distance_limit, plan_reference
 
 VEH = VehicleConfig()
 SMALL = dataclasses.replace(PlannerConfig(), num_d=7, num_t=6, risk_samples=25, post_samples=4)
@@ -125,14 +125,7 @@ def test_feasible_candidates_respect_the_limits_when_sampled_densely():
             assert c.feasible.mean() > 0.8
             for i in np.flatnonzero(c.feasible):
                 t = np.linspace(0.0, c.t_end_s[i], 1001)
-                b, a = c.xt_coeffs[i], c.yx_coeffs[c.m[i]]
-                xr = quintic.evaluate(b, t)
-                v, acc, kappa = motion_along_path(
-                    x_dot_mps=quintic.evaluate(b, t, 1),
-                    x_ddot_mps2=quintic.evaluate(b, t, 2),
-                    slope=quintic.evaluate(a, xr, 1),
-                    slope_dx_per_m=quintic.evaluate(a, xr, 2),
-                )
+                _, _, v, acc, kappa = candidate_motion(c.yx_coeffs[c.m[i]], c.xt_coeffs[i], t)
                 for name, val in (("speed", v), ("accel", acc), ("curvature", kappa), ("lat_accel", v * v * kappa)):
                     lo, hi = limits[name]
                     slack = 1e-3 * max(abs(lo), abs(hi))
