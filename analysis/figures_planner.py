@@ -216,7 +216,7 @@ def _u_yx_curve(ax: Axes, cands: pd.DataFrame, weights: dict[str, float], chosen
     if len(chosen):
         ax.axvline(float(chosen["x_end_m"].iloc[0]), color="#d62728", lw=0.8, ls="--", label="chosen $x_e$")
     ax.set_ylabel("[-]")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=6, loc="upper center", ncol=2)
 
 
 def fig3_loss_landscapes(data: SweepData) -> Figure:
@@ -239,7 +239,7 @@ def fig3_loss_landscapes(data: SweepData) -> Figure:
         mesh = ax.pcolormesh(x, t, np.ma.masked_invalid(z), shading="nearest", cmap="viridis", norm=_norm(z))
         fig.colorbar(mesh, ax=ax, label=label)
         ok = cands[feasible]
-        ax.scatter(ok["x_end_m"], ok["t_end_s"], s=9, facecolor="none", edgecolor="white", lw=0.8, zorder=4)
+        ax.scatter(ok["x_end_m"], ok["t_end_s"], s=5, facecolor="none", edgecolor="white", lw=0.4, alpha=0.8, zorder=4)
         if len(best):
             ax.scatter(best["x_end_m"], best["t_end_s"], marker="*", s=160, color="white", edgecolor="black", zorder=5)
         ax.set_title(title)
