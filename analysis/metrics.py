@@ -113,9 +113,31 @@ def ttc_profile(
 ROAD_END_MARGIN_M = 1.0  # the loop stops the run this close to the road end (controller.run.loop)
 
 
+MIN_CHORD_M = 1e-3  # the driven path's curvature is left out where the AV moved less than this in a step
+
+
+def _driven_lateral_accel(x: np.ndarray, y: np.ndarray, step_s: float) -> np.ndarray:
+    """|v^2 kappa| at the interior samples of a driven path sampled every ``step_s``: kappa is
+    the curvature of the circle through three consecutive positions (Menger curvature,
+    4 area / product of the sides), v the mean speed over the two chords; NaN where the AV
+    (nearly) stood."""
+    ax, ay = x[1:-1] - x[:-2], y[1:-1] - y[:-2]
+    bx, by = x[2:] - x[1:-1], y[2:] - y[1:-1]
+    a, b = np.hypot(ax, ay), np.hypot(bx, by)
+    c = np.hypot(x[2:] - x[:-2], y[2:] - y[:-2])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = 2.0 * np.abs(ax * by - ay * bx) / (a * b * c)
+    v = 0.5 * (a + b) / step_s
+    return np.where((a > MIN_CHORD_M) & (b > MIN_CHORD_M), v * v * kappa, np.nan)
+
+
 def comfort_metrics(steps: pd.DataFrame, *, step_s: float, road_end_x_m: float = math.inf) -> pd.DataFrame:
     """Per run: peak |longitudinal jerk| (d a / dt of the AV's acceleration) and peak
-    |lateral acceleration| (d^2 y / dt^2 in the road frame).
+    |lateral acceleration| ``v^2 kappa`` of the driven path (the AV's recorded positions:
+    the curvature of the circle through each three consecutive ones, the speed over their
+    chords; what the vehicle did, not what a plan said). The lateral acceleration is not
+    d^2y/dt^2 in the road frame: that mixes in the tangential acceleration times sin(heading)
+    and is off at the headings of a slow lane change.
 
     The step that reaches the road end (within :data:`ROAD_END_MARGIN_M` of
     ``road_end_x_m``) is left out: SUMO emergency-stops the AV at the end of its route
@@ -132,16 +154,16 @@ def comfort_metrics(steps: pd.DataFrame, *, step_s: float, road_end_x_m: float =
     steps = steps[steps["av_x_m"] < road_end_x_m - ROAD_END_MARGIN_M]
     for run_id, r in steps.sort_values(["run_id", "t_rel_s"]).groupby("run_id", sort=False):
         a = r["av_accel_mps2"].to_numpy(float)
-        y = r["av_y_m"].to_numpy(float)
+        x, y = r["av_x_m"].to_numpy(float), r["av_y_m"].to_numpy(float)
         jerk = np.abs(np.diff(a)) / step_s if a.size > 1 else np.array([math.nan])
         jumped = bool(y.size > 1 and np.nanmax(np.abs(np.diff(y))) > LATERAL_JUMP_M)
-        lat = np.abs(np.diff(y, 2)) / step_s**2 if y.size > 2 else np.array([math.nan])
+        lat = _driven_lateral_accel(x, y, step_s) if y.size > 2 else np.array([math.nan])
         rows.append(
             {
                 "run_id": run_id,
                 "method": r["method"].iloc[0],
                 "peak_jerk_mps3": float(np.nanmax(jerk)),
-                "peak_lat_accel_mps2": math.nan if jumped else float(np.nanmax(lat)),
+                "peak_lat_accel_mps2": math.nan if jumped or np.isnan(lat).all() else float(np.nanmax(lat)),
                 "lateral_jump": jumped,
             }
         )

@@ -55,7 +55,8 @@ def test_comfort_jerk_lateral_and_the_instant_lane_change() -> None:
     jump = smooth.assign(run_id="j", av_y_m=np.where(t < 1.0, -3.5, 0.0))
     out = comfort_metrics(pd.concat([smooth, jump]), step_s=0.1).set_index("run_id")
     assert out.loc["s", "peak_jerk_mps3"] == pytest.approx(10.0)
-    assert out.loc["s", "peak_lat_accel_mps2"] == pytest.approx(2.0)
+    # v^2 kappa of the driven path: 20^2 / 200 at the vertex of the parabola y = ((x - 40) / 20)^2 - 3.5
+    assert out.loc["s", "peak_lat_accel_mps2"] == pytest.approx(2.0, rel=2e-3)
     assert bool(out.loc["j", "lateral_jump"]) and math.isnan(out.loc["j", "peak_lat_accel_mps2"])
     # the step at the road end (SUMO's emergency stop) is not the method's
     spike = smooth.assign(run_id="e", av_accel_mps2=np.r_[a[:-1], 140.0], av_x_m=np.r_[40 + 20 * t[:-1], 250.2])
