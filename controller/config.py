@@ -108,6 +108,25 @@ class DecisionConfig:
 
 
 @dataclass(frozen=True)
+class FollowerConfig:
+    """The driver behind the AV in the ``idm_follower`` prediction (controller/domain/prediction.py).
+
+    An IDM driver who starts reacting to the AV ``reaction_s`` after the AV's centre came
+    within ``reacts_within_m`` of its own lateral position ahead of it, and who is assumed
+    to brake at most ``max_decel_mps2``.
+    """
+
+    reaction_s: float = _f(1.0, 0.0, 10.0)  # from the AV entering its lane to its first reaction
+    reacts_within_m: float = _f(1.75, 0.0, 10.0)  # lateral distance of the AV's centre that counts as "in its lane"
+    max_decel_mps2: float = _f(2.0, 0.1, 15.0)  # the hardest braking the prediction allows it
+    accel_mps2: float = _f(1.5, 0.1, 10.0)  # IDM a
+    comfort_decel_mps2: float = _f(2.0, 0.1, 10.0)  # IDM b
+    time_headway_s: float = _f(1.0, 0.1, 5.0)  # IDM T
+    min_gap_m: float = _f(2.5, 0.0, 20.0)  # IDM s0
+    delta: float = _f(4.0, 1.0, 10.0)  # IDM exponent
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """Arrow-cluster sampling (eqs 5-7) and losses (eqs 8-11)."""
 
@@ -146,8 +165,9 @@ class PlannerConfig:
         0.5, 0.0, 5.0
     )  # overlap = |dy| < half-sum of widths + this: the test ignores body rotation, 4.5 m * sin(6 deg) = 0.47 m
     prediction: str = _f(
-        "constant_velocity", choices=("constant_velocity", "constant_acceleration")
-    )  # how RV/FV move (paper: unspecified)
+        "constant_velocity", choices=("constant_velocity", "constant_acceleration", "idm_follower")
+    )  # how RV/FV move (paper: unspecified); idm_follower is constant velocity unless given the AV's motion
+    follower: FollowerConfig = field(default_factory=FollowerConfig)  # the idm_follower model's driver
 
 
 @dataclass(frozen=True)

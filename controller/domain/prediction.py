@@ -10,21 +10,37 @@ the AV's candidate:
   needs no acceleration signal (which SUMO reports with a one-step lag).
 - ``"constant_acceleration"``: the current acceleration is held, clamped at speed
   >= 0 (a braking vehicle stops and stays stopped, it never reverses).
+- ``"idm_follower"``: a driver, not a constant speed. Every vehicle is an IDM driver
+  whose desired speed is its current speed and who has nobody to follow, so it keeps
+  that speed (constant velocity), until the AV is in its lane ahead of it: once the
+  AV's centre has been within ``follower.reacts_within_m`` of the vehicle's lateral
+  position, with the AV's rear ahead of the vehicle's front, for ``follower.reaction_s``,
+  the vehicle follows the AV's planned position by IDM, braking at most
+  ``follower.max_decel_mps2``. This needs the AV's planned motion at the same times
+  (``ego``); without it nobody has anything to react to and the model is constant
+  velocity. Leaders never react (the AV is not ahead of them), so only followers
+  differ from constant velocity. The margins of the model (a 1 s reaction where
+  SUMO's drivers react within a 0.1 s step; at most 2 m/s^2 of braking where they
+  can brake 4.5 m/s^2) are stated in ``scenarios/paper.toml`` and
+  ``docs/paper-mapping.md``.
 
 Times are relative to the moment of the neighbours' states.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from controller.config import FollowerConfig
 from controller.domain.state import Neighbour
 
-MODELS = ("constant_velocity", "constant_acceleration")
+MODELS = ("constant_velocity", "constant_acceleration", "idm_follower")
+MAX_SUBSTEP_S = 0.1  # the IDM followers are integrated in steps of at most this (the simulation's step)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
@@ -42,8 +58,36 @@ class Prediction:
         return int(self.length_m.shape[0])
 
 
-def predict(neighbours: Sequence[Neighbour], times_s: ArrayLike, *, model: str = "constant_velocity") -> Prediction:
-    """Predict every neighbour at ``times_s`` (any shape, seconds from now)."""
+@dataclass(frozen=True, eq=False)  # holds arrays
+class EgoMotion:
+    """The AV's planned motion at the prediction times (what ``idm_follower`` reacts to).
+
+    ``x_m``, ``y_m`` (front bumper) and ``speed_mps`` broadcast against the times: same
+    shape, or the times' shape followed by more axes (e.g. one column per candidate).
+    The front bumper's lateral position stands for the centre's (they differ by
+    L/2 sin(heading), under 0.25 m at the 6 degrees of a lane change).
+    """
+
+    x_m: ArrayLike
+    y_m: ArrayLike
+    speed_mps: ArrayLike
+    length_m: float
+
+
+def predict(
+    neighbours: Sequence[Neighbour],
+    times_s: ArrayLike,
+    *,
+    model: str = "constant_velocity",
+    ego: EgoMotion | None = None,
+    follower: FollowerConfig | None = None,
+) -> Prediction:
+    """Predict every neighbour at ``times_s`` (any shape, seconds from now).
+
+    ``ego`` and ``follower`` are used by ``"idm_follower"`` only (``follower`` defaults to
+    :class:`FollowerConfig`'s values); with ``ego`` the times' first axis must be the
+    time axis (non-decreasing along it) and the result has the shape of ``ego``'s arrays.
+    """
     if model not in MODELS:
         raise ValueError(f"unknown prediction model {model!r} (known: {', '.join(MODELS)})")
     t = np.asarray(times_s, dtype=float)
@@ -63,18 +107,78 @@ def predict(neighbours: Sequence[Neighbour], times_s: ArrayLike, *, model: str =
         ],
         dtype=float,
     ).reshape(n, 7)
+    if model == "idm_follower" and ego is not None and n > 0:
+        return _idm_followers(st, t, ego, follower or FollowerConfig())
     x0, y0, h, v0, a = st[:, :5].T.reshape((5, n) + (1,) * t.ndim)  # per obstacle, broadcast over time
-    if model == "constant_velocity":
-        dist = t
-        speed = np.repeat(st[:, 3], t.size).reshape((n,) + t.shape)
-        vx, vy = v0 * np.cos(h), v0 * np.sin(h)  # displacement = velocity * t
-    else:
+    if model == "constant_acceleration":
         # time until a braking vehicle stops (inf when it does not brake)
         t_stop = np.where(a < 0, -v0 / np.where(a < 0, a, -1.0), np.inf)
         tc = np.minimum(t, t_stop)
         dist = v0 * tc + 0.5 * a * tc * tc
         speed = np.maximum(v0 + a * tc, 0.0)
         vx, vy = np.cos(h), np.sin(h)  # displacement = distance along the heading
+    else:  # constant velocity, also idm_follower without an AV to react to
+        dist = t
+        speed = np.repeat(st[:, 3], t.size).reshape((n,) + t.shape)
+        vx, vy = v0 * np.cos(h), v0 * np.sin(h)  # displacement = velocity * t
     return Prediction(
         x_m=x0 + vx * dist, y_m=y0 + vy * dist, speed_mps=speed, length_m=st[:, 5].copy(), width_m=st[:, 6].copy()
+    )
+
+
+def _idm_followers(st: NDArray[np.float64], t: NDArray[np.float64], ego: EgoMotion, f: FollowerConfig) -> Prediction:
+    """Integrate every neighbour as an IDM driver that follows the AV once it is in its lane."""
+    arrays = [np.asarray(a, dtype=float) for a in (ego.x_m, ego.y_m, ego.speed_mps)]
+    if t.ndim == 0 or any(0 < a.ndim < t.ndim for a in arrays):
+        raise ValueError("idm_follower: the times need a time axis, and the ego motion the times' axes first")
+    ndim = max(t.ndim, *(a.ndim for a in arrays))
+    shape = np.broadcast_shapes(t.shape + (1,) * (ndim - t.ndim), *(a.shape for a in arrays))
+    tt = np.broadcast_to(t.reshape(t.shape + (1,) * (ndim - t.ndim)), shape)
+    ex, ey, ev = (np.broadcast_to(a, shape) for a in arrays)
+    n = st.shape[0]
+    col = (n,) + (1,) * (ndim - 1)  # a neighbour's constants against one time row
+    x0, y0, h, v0 = (st[:, i].reshape(col) for i in range(4))
+    rear0 = x0 + ego.length_m  # the AV's rear is ahead of the neighbour's front when x_AV > this + s cos(h)
+    cos_h, sin_h = np.cos(h), np.sin(h)
+    inv_v2 = 1.0 / np.maximum(v0, 0.1) ** 2  # it wants the speed it has
+    half_delta = 0.5 * f.delta
+    c_dv = 1.0 / (2.0 * math.sqrt(f.accel_mps2 * f.comfort_decel_mps2))
+    s = np.zeros((n,) + shape[1:])  # distance driven along its heading
+    v = np.broadcast_to(v0, s.shape).copy()
+    entered = np.full(s.shape, math.inf)  # since when the AV has been in its lane ahead of it
+    out_s, out_v = np.empty((n,) + shape), np.empty((n,) + shape)
+    t_prev, e_prev = np.zeros(shape[1:]), (ex[0], ey[0], ev[0])  # the AV holds its first state until t[0]
+    for k in range(shape[0]):
+        span = tt[k] - t_prev
+        subs = max(1, math.ceil(float(span.max(initial=0.0)) / MAX_SUBSTEP_S - 1e-9))
+        dt = span / subs
+        for j in range(subs):  # explicit: each substep from the states at its start
+            w = j / subs
+            t_now = t_prev + w * span
+            if j == 0:
+                x_av, y_av, v_av = e_prev
+            else:
+                x_av, y_av, v_av = (p + w * (c - p) for p, c in zip(e_prev, (ex[k], ey[k], ev[k]), strict=True))
+            gap = x_av - rear0 - s * cos_h  # the AV's rear to the neighbour's front
+            inside = (np.abs(y_av - y0 - s * sin_h) < f.reacts_within_m) & (gap > 0.0)
+            np.minimum(entered, t_now, out=entered)
+            entered[~inside] = math.inf
+            acc = 1.0 - (v * v * inv_v2) ** half_delta
+            reacting = t_now - entered >= f.reaction_s - 1e-9
+            if reacting.any():
+                s_star = f.min_gap_m + np.maximum(0.0, v * (f.time_headway_s + (v - v_av) * c_dv))
+                acc -= reacting * (s_star / np.maximum(gap, 0.1)) ** 2
+            acc = np.clip(f.accel_mps2 * acc, -f.max_decel_mps2, f.accel_mps2)
+            v_new = np.maximum(v + acc * dt, 0.0)
+            s += 0.5 * (v + v_new) * dt
+            v = v_new
+        out_s[:, k], out_v[:, k] = s, v
+        t_prev, e_prev = tt[k], (ex[k], ey[k], ev[k])
+    x0, y0, h = (st[:, i].reshape((n,) + (1,) * ndim) for i in range(3))
+    return Prediction(
+        x_m=x0 + out_s * np.cos(h),
+        y_m=y0 + out_s * np.sin(h),
+        speed_mps=out_v,
+        length_m=st[:, 5].copy(),
+        width_m=st[:, 6].copy(),
     )

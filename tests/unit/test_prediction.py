@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from controller.domain.prediction import predict
+from controller.config import FollowerConfig
+from controller.domain.prediction import EgoMotion, predict
 from controller.domain.state import Neighbour, VehicleState
 
 
@@ -50,3 +51,84 @@ def test_no_neighbours_gives_empty_arrays():
 def test_unknown_model_is_rejected():
     with pytest.raises(ValueError, match="unknown prediction model"):
         predict([_nb(0, 0, 0, 1)], [0.0], model="telepathy")
+
+
+# -- idm_follower ------------------------------------------------------------------------------
+F = FollowerConfig()
+
+
+def _follower_oracle(x0: float, v0: float, t: np.ndarray, ego_x, ego_y, ego_v, *, y0: float = 0.0, length=4.5):
+    """One follower integrated in 0.1 s steps in plain floats, each step from the states at its
+    start (the model's words, not its code)."""
+    x, v, since, out = x0, v0, None, []
+    h = 0.1
+    for k in range(round(t[-1] / h) + 1):
+        tk = k * h
+        out.append((x, v))
+        xa, ya, va = (float(np.interp(tk, t, e)) for e in (ego_x, ego_y, ego_v))
+        gap = xa - length - x
+        if abs(ya - y0) < F.reacts_within_m and gap > 0:
+            since = tk if since is None else since
+        else:
+            since = None
+        acc = 1.0 - (v / v0) ** F.delta
+        if since is not None and tk - since >= F.reaction_s - 1e-9:
+            root = 2 * math.sqrt(F.accel_mps2 * F.comfort_decel_mps2)
+            s_star = F.min_gap_m + max(0.0, v * F.time_headway_s + v * (v - va) / root)
+            acc -= (s_star / max(gap, 0.1)) ** 2
+        acc = min(max(F.accel_mps2 * acc, -F.max_decel_mps2), F.accel_mps2)
+        v_new = max(v + acc * h, 0.0)
+        x += 0.5 * (v + v_new) * h
+        v = v_new
+    return np.array(out)
+
+
+def test_idm_follower_without_the_av_is_constant_velocity():
+    obs = [_nb(50.0, 0.0, 0.0, 22.0), _nb(30.0, -3.5, 0.0, 20.0, a=-3.0)]
+    t = np.linspace(0, 5, 11)
+    a, b = predict(obs, t, model="idm_follower"), predict(obs, t)
+    np.testing.assert_array_equal(a.x_m, b.x_m)
+    np.testing.assert_array_equal(a.speed_mps, b.speed_mps)
+
+
+def test_a_follower_reacts_after_its_reaction_time_and_brakes_within_its_limit():
+    t = np.round(np.arange(0, 61) * 0.1, 10)
+    # the AV cuts in 20 m ahead of a 26 m/s follower at 20 m/s, already in its lane
+    ex, ey, ev = 30.0 + 20.0 * t, np.zeros_like(t), np.full_like(t, 20.0)
+    ego = EgoMotion(x_m=ex, y_m=ey, speed_mps=ev, length_m=4.5)
+    p = predict([_nb(5.5, 0.0, 0.0, 26.0), _nb(80.0, 0.0, 0.0, 24.0)], t, model="idm_follower", ego=ego)
+    want = _follower_oracle(5.5, 26.0, t, ex, ey, ev)
+    np.testing.assert_allclose(p.x_m[0], want[:, 0], atol=1e-9)
+    np.testing.assert_allclose(p.speed_mps[0], want[:, 1], atol=1e-9)
+    react = t < F.reaction_s + 0.1 - 1e-9  # it brakes from the step that starts at its reaction time
+    np.testing.assert_allclose(p.speed_mps[0][react], 26.0)  # before: constant speed
+    assert np.diff(p.speed_mps[0]).min() >= -F.max_decel_mps2 * 0.1 - 1e-12
+    assert p.speed_mps[0][-1] < 21.0  # it has slowed toward the AV's speed
+    np.testing.assert_allclose(p.x_m[1], 80.0 + 24.0 * t)  # a leader never reacts
+
+
+def test_a_follower_in_the_other_lane_does_not_react():
+    t = np.round(np.arange(0, 31) * 0.1, 10)
+    ego = EgoMotion(x_m=40.0 + 20.0 * t, y_m=np.full_like(t, -3.5), speed_mps=np.full_like(t, 20.0), length_m=4.5)
+    p = predict([_nb(20.0, 0.0, 0.0, 26.0)], t, model="idm_follower", ego=ego)
+    np.testing.assert_allclose(p.x_m[0], 20.0 + 26.0 * t)
+
+
+def test_candidates_as_columns_are_predicted_independently():
+    t = np.round(np.arange(0, 41) * 0.1, 10)
+    lat = np.stack([np.full_like(t, -3.5), np.minimum(-3.5 + 2.0 * t, 0.0)], axis=1)  # stays / changes lanes
+    ex = np.stack([40.0 + 20.0 * t] * 2, axis=1)
+    ego = EgoMotion(x_m=ex, y_m=lat, speed_mps=np.full_like(ex, 20.0), length_m=4.5)
+    both = predict([_nb(15.0, 0.0, 0.0, 25.0)], t, model="idm_follower", ego=ego)
+    assert both.x_m.shape == (1, 41, 2)
+    for j in range(2):
+        one = predict(
+            [_nb(15.0, 0.0, 0.0, 25.0)],
+            t,
+            model="idm_follower",
+            ego=EgoMotion(x_m=ex[:, j], y_m=lat[:, j], speed_mps=np.full(41, 20.0), length_m=4.5),
+        )
+        np.testing.assert_allclose(both.x_m[0, :, j], one.x_m[0], atol=1e-12)
+    assert both.speed_mps[0, -1, 1] < both.speed_mps[0, -1, 0] == 25.0
+    with pytest.raises(ValueError, match="time axis"):
+        predict([_nb(0, 0, 0, 1)], 1.0, model="idm_follower", ego=ego)
