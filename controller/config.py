@@ -99,12 +99,14 @@ class IDMConfig:
 
 @dataclass(frozen=True)
 class DecisionConfig:
-    """Eqs 2-4 and the trigger rule (see docs/paper-mapping.md)."""
+    """Eqs 2-4, the trigger rule and the gap the AV adapts its speed to (see docs/paper-mapping.md)."""
 
-    threshold_s: float = _f(0.19, 0.0, 100.0)  # C_AV threshold: a 1.2 s decision from 22 m/s (paper: mean 1.24 s)
-    gain_threshold_s: float = _f(0.0, -100.0, 100.0)  # require C_AV - C_vir >= this
+    threshold_s: float = _f(0.17, 0.0, 100.0)  # C_AV threshold: one car length lost against V_des (4.5 / 26.4 s)
+    gain_threshold_s: float = _f(-0.17, -100.0, 100.0)  # require C_AV - C_vir >= this
     mandatory_distance_m: float = _f(40.0, 0.0, 1000.0)  # trigger regardless this close to the ramp end
-    vir_lookahead_m: float = _f(60.0, 0.0, 1000.0)  # main-lane window that defines V_vir
+    gap_horizon_s: float = _f(9.5, 0.5, 600.0)  # the gaps' rollouts and their time-lost cost cover this long
+    gap_hysteresis_s: float = _f(0.17, 0.0, 100.0)  # another gap is taken only when it loses this much less time
+    gap_margin_m: float = _f(2.0, 0.0, 100.0)  # the AV aims this far inside the gap's safe window
 
 
 @dataclass(frozen=True)
@@ -165,7 +167,7 @@ class PlannerConfig:
         0.5, 0.0, 5.0
     )  # overlap = |dy| < half-sum of widths + this: the test ignores body rotation, 4.5 m * sin(6 deg) = 0.47 m
     prediction: str = _f(
-        "constant_velocity", choices=("constant_velocity", "constant_acceleration", "idm_follower")
+        "idm_follower", choices=("constant_velocity", "constant_acceleration", "idm_follower")
     )  # how RV/FV move (paper: unspecified); idm_follower is constant velocity unless given the AV's motion
     follower: FollowerConfig = field(default_factory=FollowerConfig)  # the idm_follower model's driver
 

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
 from controller.config import Scenario
-from controller.domain.idm import idm_accel, integrate_longitudinal
+from controller.domain.idm import idm_accel, integrate_longitudinal, stop_cap_accel
 from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState
 
 
@@ -78,18 +77,12 @@ class Method(ABC):
         y_m: float,
         desired_speed_mps: float,
         stop_at_x_m: float | None = None,
-        gap_leader: Neighbour | None = None,
     ) -> VehicleState:
         """One IDM step along ``lane`` at lateral position ``y_m`` (heading 0).
 
         ``stop_at_x_m``: the lane ends there (the ramp end); see :meth:`stop_cap_accel`.
-        ``gap_leader``: a target-lane vehicle to fall in behind (gap alignment), followed
-        like a leader but never with more than the comfortable deceleration.
         """
         a = self._idm_behind(state, snap.leader(lane, x_m=state.x_m), desired_speed_mps)
-        if gap_leader is not None:
-            a_gap = self._idm_behind(state, gap_leader, desired_speed_mps)
-            a = min(a, max(a_gap, -self.sc.idm.comfort_decel_mps2))
         x, speed, a_eff = self.advance(state, accel_mps2=a, stop_at_x_m=stop_at_x_m)
         return VehicleState(x_m=x, y_m=y_m, heading_rad=0.0, speed_mps=speed, accel_mps2=a_eff, steer_rad=0.0)
 
@@ -109,23 +102,12 @@ class Method(ABC):
 
     def stop_cap_accel(self, state: VehicleState, *, stop_at_x_m: float) -> float:
         """Largest acceleration that still lets the AV stop ``idm.ramp_end_stop_margin_m``
-        before ``stop_at_x_m`` at ``idm.ramp_end_decel_mps2``.
-
-        Unlike a standing IDM leader (which brakes from 150 m away at 22 m/s), this
-        leaves the speed alone until stopping becomes necessary.
-        """
-        room = max(stop_at_x_m - self.sc.idm.ramp_end_stop_margin_m - state.x_m, 0.0)
-        v_cap = math.sqrt(2.0 * self.sc.idm.ramp_end_decel_mps2 * room)
-        return (v_cap - state.speed_mps) / self.dt
-
-    def virtual_main_speed(self, snap: Snapshot) -> float:
-        """V_vir of eq. 4: the speed a vehicle in the main lane beside the AV would have.
-
-        The nearest main-lane vehicle within ``decision.vir_lookahead_m`` ahead of the AV
-        (capped at the desired speed); the desired speed when the window is empty.
-        """
-        v_des = self.sc.av.desired_speed_mps
-        lead = snap.leader(Lane.MAIN, x_m=snap.av.x_m - self.sc.vehicle.length_m)
-        if lead is None or lead.state.x_m - snap.av.x_m > self.sc.decision.vir_lookahead_m:
-            return v_des
-        return min(lead.state.speed_mps, v_des)
+        before ``stop_at_x_m`` at ``idm.ramp_end_decel_mps2`` (:func:`controller.domain.idm.stop_cap_accel`)."""
+        idm = self.sc.idm
+        return stop_cap_accel(
+            state.x_m,
+            state.speed_mps,
+            stop_x_m=stop_at_x_m - idm.ramp_end_stop_margin_m,
+            decel_mps2=idm.ramp_end_decel_mps2,
+            dt_s=self.dt,
+        )

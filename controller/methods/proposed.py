@@ -1,16 +1,19 @@
 """The paper's method: unsatisfaction decision (eqs 2-4) + arrow-cluster plan (eqs 5-11).
 
 Phases:
-- ``ramp``: IDM behind the ramp-lane leader (speed capped to stop before the ramp
-  end), C_AV and C_vir accumulate; once the rule fires, a plan is sought every step
-  and, until one is safe, the AV falls in behind a main-lane vehicle that blocks it.
+- ``ramp``: every step the AV chooses a gap of the main lane by its cost and adapts its
+  speed to it (:mod:`controller.planning.decision`: behind the ramp-lane leader, speed
+  capped to stop before the ramp end); C_AV and C_vir (V_vir: the speed of a virtual
+  twin in the chosen gap) accumulate; once the rule fires, a plan is sought every step.
 - ``lane_change``: the chosen quintic is tracked exactly (moveToXY). Every
   ``planner.replan_period_s`` the rest of the plan is checked against fresh
-  predictions; when it became unsafe a new plan is made from the current state,
-  and when none is safe the manoeuvre is aborted.
+  predictions (the main-lane vehicles behind the AV with ``planner.prediction``, as
+  drivers reacting to it under ``idm_follower``); when it became unsafe a new plan is
+  made from the current state, and when none is safe the manoeuvre is aborted.
 - ``abort``: a quintic back to the ramp-lane centre (or lane keeping when none is
-  safe and the body is still within the ramp lane); a main-lane plan is tried every
-  step and taken as soon as one is safe.
+  safe and the body is still within the ramp lane: the heading is straightened within
+  the steering and lateral-acceleration limits); a main-lane plan is tried every step
+  and taken as soon as one is safe.
 - ``commit``: no safe plan either way and the body already reaches into the main
   lane: the AV keeps the plan's path y(x) (which leaves the ramp lane before its end)
   and brakes per IDM behind whatever is ahead in the lanes that path covers; a new
@@ -24,15 +27,31 @@ import dataclasses
 import math
 from typing import Any
 
+import numpy as np
+
 from controller.config import Scenario
+from controller.domain import bicycle
 from controller.domain.footprint import footprint
+from controller.domain.idm import idm_interaction_accel
+from controller.domain.prediction import EgoMotion, predict
 from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState
 from controller.methods.base import Method
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
 from controller.planning.arrow_cluster import ArrowClusterPlanner
-from controller.planning.decision import Unsatisfaction
-from controller.planning.plan import Plan
+from controller.planning.decision import (
+    Car,
+    GapOption,
+    GapRules,
+    Unsatisfaction,
+    VirtualTwin,
+    adapt_accel,
+    evaluate_gaps,
+    select_gap,
+)
+from controller.planning.plan import Plan, QuinticTrajectory
+
+ACCEL_AVERAGE_S = 0.5  # neighbours' accelerations are averaged over this (Krauss dawdles every step)
 
 
 class ProposedMethod(Method):
@@ -54,7 +73,12 @@ class ProposedMethod(Method):
             v_end_band_mps=p.slow_v_end_band_mps,
         )
         self.slow_planner = ArrowClusterPlanner(slow, sc.vehicle)
-        self.unsat = Unsatisfaction(sc.decision, desired_speed_mps=sc.av.desired_speed_mps, step_s=self.dt)
+        self.unsat = Unsatisfaction(sc.decision, desired_speed_mps=sc.av.desired_speed_mps)
+        self.rules = GapRules.from_scenario(sc)
+        self.gap: GapOption | None = None
+        self._speeds: dict[str, float] = {}  # each neighbour's speed at the last step ...
+        self._accel: dict[str, float] = {}  # ... and its averaged acceleration
+        self.twin: VirtualTwin | None = None
         self.state: VehicleState | None = None
         self.plan: Plan | None = None
         self.plan_t0_s = 0.0
@@ -64,23 +88,39 @@ class ProposedMethod(Method):
 
     def start(self, av: VehicleState) -> None:
         self.state = av
+        veh = self.sc.vehicle
+        self.twin = VirtualTwin(
+            self.sc.idm, speed_mps=av.speed_mps, accel_mps2=veh.max_accel_mps2, decel_mps2=veh.max_decel_mps2
+        )
 
     # -- phases ---------------------------------------------------------------------
     def act(self, snap: Snapshot) -> Command:
-        assert self.state is not None, "start() first"
+        assert self.state is not None and self.twin is not None, "start() first"
         t = snap.t_rel_s
+        self._track_accelerations(snap)
         if self.phase in (Phase.RAMP, Phase.ABORT):
-            self.unsat.update(self.state.speed_mps, self.virtual_main_speed(snap))
-            if self.decision_time_s is None and self.unsat.should_change(
-                distance_to_ramp_end_m=self.sc.road.ramp_length_m - self.state.x_m
+            self.gap = self._choose_gap(snap)
+            crossed = self.unsat.update(
+                t, self.state.speed_mps, self.twin.speed_mps, distance_to_ramp_end_m=self._ramp_room_m()
+            )
+            self.twin.step(self.gap.slot_speed_mps, self.dt)
+            if self.decision_time_s is None and crossed is not None:
+                self.decision_time_s = crossed
+                self.log(t, "decision", f"t={crossed:.4f} C_AV={self.unsat.c_av_s:.4f} C_vir={self.unsat.c_vir_s:.4f}")
+            if (
+                self.decision_time_s is not None
+                and self._gap_open()
+                and self._try_plan(snap, self.sc.road.main_lane_y_m)
             ):
-                self.decision_time_s = t
-                self.log(t, "decision", f"C_AV={self.unsat.c_av_s:.4f} C_vir={self.unsat.c_vir_s:.4f}")
-            if self.decision_time_s is not None and self._try_plan(snap, self.sc.road.main_lane_y_m):
                 self.phase = Phase.LANE_CHANGE
                 self.log(t, "plan", self._plan_detail())
             elif self.phase == Phase.ABORT and self.plan is not None:
                 self._check_back(snap)
+            elif self.phase == Phase.ABORT:  # lane keeping: a way back may have become safe
+                back = self._back_plan(snap)
+                if back.ok:
+                    self.plan, self.plan_t0_s = back, t
+                    self.log(t, "replan_back", "way back found")
         elif self.phase == Phase.LANE_CHANGE:
             self._steps_since_check += 1
             if self._steps_since_check >= self._replan_every:
@@ -106,77 +146,139 @@ class ProposedMethod(Method):
         elif self.phase == Phase.ABORT:  # no safe way back either: keep the lane, brake per IDM
             nxt = self._keep_lane_step(snap)
         elif self.phase == Phase.MAIN:
-            nxt = self.follow(
-                snap,
-                self.state,
-                lane=Lane.MAIN,
-                y_m=self.sc.road.main_lane_y_m,
-                desired_speed_mps=self.sc.av.desired_speed_mps,
-            )
-        else:  # ramp
-            gap_leader = self._gap_leader(snap) if self.decision_time_s is not None else None
-            nxt = self.follow(
-                snap,
-                self.state,
-                lane=Lane.RAMP,
-                y_m=self.sc.road.ramp_lane_y_m,
-                desired_speed_mps=self.sc.av.desired_speed_mps,
-                stop_at_x_m=self.sc.road.ramp_length_m,
-                gap_leader=gap_leader,
-            )
+            nxt = self._main_step(snap)
+        else:  # ramp: toward the chosen gap
+            assert self.gap is not None  # chosen above in this phase
+            x, v, a = self.advance(self.state, accel_mps2=self.gap.accel_mps2, stop_at_x_m=self.sc.road.ramp_length_m)
+            nxt = VehicleState(x_m=x, y_m=self.state.y_m, heading_rad=0.0, speed_mps=v, accel_mps2=a)
         self.state = nxt
         phase = Phase.STOP if self.phase == Phase.RAMP and nxt.speed_mps < 0.1 else self.phase
         return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase)
 
-    def _gap_leader(self, snap: Snapshot) -> Neighbour | None:
-        """After the decision, while no plan is safe: the main-lane vehicle alongside or
-        just ahead that blocks the merge, so the AV falls in behind it (gap alignment;
-        the paper does not say how the AV waits for a gap)."""
+    def _track_accelerations(self, snap: Snapshot) -> None:
+        """Each neighbour's acceleration, averaged over ``ACCEL_AVERAGE_S`` from its speed changes
+        (one step of a SUMO driver is dominated by its random dawdling, sigma)."""
+        w = min(1.0, self.dt / ACCEL_AVERAGE_S)
+        speeds = {n.vid: n.state.speed_mps for n in snap.neighbours}
+        for vid, v in speeds.items():
+            if vid in self._speeds:
+                a = (v - self._speeds[vid]) / self.dt
+                self._accel[vid] = self._accel.get(vid, a) + w * (a - self._accel.get(vid, a))
+        self._speeds = speeds
+        self._accel = {vid: a for vid, a in self._accel.items() if vid in speeds}
+
+    def _choose_gap(self, snap: Snapshot) -> GapOption:
+        """The main-lane gap the AV adapts its speed to: every gap in sensing range rolled out,
+        the cheapest kept (:func:`controller.planning.decision.select_gap`)."""
+        options = self.gap_options(snap)
+        return select_gap(options, previous=None if self.gap is None else self.gap.key, rules=self.rules)
+
+    def gap_options(self, snap: Snapshot) -> list[GapOption]:
+        """Every gap of the main lane in sensing range, rolled out from the AV's state."""
         assert self.state is not None, "start() first"
-        x, v, length = self.state.x_m, self.state.speed_mps, self.sc.vehicle.length_m
-        p = self.sc.planner
-        reach = length + p.safety_gap_m + p.safety_time_gap_s * v
 
-        def blocks(n: Neighbour) -> bool:
-            dx = n.state.x_m - x
-            # alongside or just ahead, or behind but faster and about to come alongside
-            return n.lane == Lane.MAIN and (
-                -0.5 * length < dx < reach or (-reach < dx <= -0.5 * length and n.state.speed_mps > v)
-            )
+        v_des = self.sc.av.desired_speed_mps
 
-        return min((n for n in snap.neighbours if blocks(n)), key=lambda n: n.state.x_m, default=None)
+        def car(n: Neighbour) -> Car:
+            # a vehicle speeding up is predicted to go on up to the speed the AV wants
+            return Car(n.vid, n.state.x_m, n.state.speed_mps, n.length_m, max(self._accel.get(n.vid, 0.0), 0.0), v_des)
+
+        lead = snap.leader(Lane.RAMP, x_m=self.state.x_m)
+        return evaluate_gaps(
+            self.rules,
+            x_m=self.state.x_m,
+            speed_mps=self.state.speed_mps,
+            ramp_leader=None if lead is None else car(lead),
+            main=[car(n) for n in snap.neighbours if n.lane == Lane.MAIN],
+        )
+
+    def _ramp_room_m(self) -> float:
+        """The ramp left beyond the point where the AV could stop at the ramp-end cap's
+        deceleration: the mandatory decision comes ``decision.mandatory_distance_m`` before the
+        cap would start to brake, whatever the AV's speed."""
+        assert self.state is not None, "start() first"
+        v = self.state.speed_mps
+        return self.sc.road.ramp_length_m - self.state.x_m - v * v / (2.0 * self.sc.idm.ramp_end_decel_mps2)
+
+    def _gap_open(self) -> bool:
+        """Whether to look for a plan now: a lane change begun now fits the chosen gap
+        (:meth:`GapRules.can_start`), or no gap is feasible, or the ramp end is near (the
+        planner alone judges then)."""
+        assert self.gap is not None and self.state is not None  # chosen this step
+        near_end = self._ramp_room_m() <= self.sc.decision.mandatory_distance_m
+        return near_end or not self.gap.feasible or self.gap.ready_s == 0.0
+
+    def _slot_speed(self, snap: Snapshot) -> float:
+        """The chosen gap's speed now: its leader's (at most V_des), V_des without one."""
+        v_des = self.sc.av.desired_speed_mps
+        key = None if self.gap is None else self.gap.key
+        lead = next((n for n in snap.neighbours if n.vid == key), None)
+        return v_des if lead is None else min(lead.state.speed_mps, v_des)
 
     def _plan(self, snap: Snapshot, y_target_m: float, x_limit_m: float) -> Plan:
-        """The paper's cluster; near the ramp end or when slow, the short one if that fails."""
-        plan = self._plan_with(self.planner, snap, y_target_m, x_limit_m)
+        """The paper's cluster; near the ramp end or when slow, the short one if that fails.
+
+        Toward the main lane a plan must also keep the gap to the main-lane vehicles behind the
+        AV predicted by ``planner.prediction`` (:meth:`_followers_keep_gap`). Under
+        ``idm_follower`` those are drivers who react to the AV: when no plan is safe against them
+        at constant speed (what a planner sees that is not given the AV's motion), the planner
+        is asked again without them and its plan is judged against them as drivers.
+        """
         assert self.state is not None, "start() first"
         slow = (
             self.state.speed_mps < self.sc.planner.slow_speed_mps
             or self.sc.road.ramp_length_m - self.state.x_m < self.sc.decision.mandatory_distance_m
         )
-        if plan.ok or not slow:
-            return plan
-        return self._plan_with(self.slow_planner, snap, y_target_m, x_limit_m)
+        to_main = y_target_m > self.state.y_m
+        followers = self._main_followers(snap) if to_main else []
+        sets = [list(snap.neighbours)]
+        if followers and self.sc.planner.prediction == "idm_follower":
+            sets.append([n for n in snap.neighbours if n not in followers])
+        plan: Plan | None = None
+        for planner in (self.planner, self.slow_planner) if slow else (self.planner,):
+            for obstacles in sets:
+                plan = self._plan_with(planner, snap, y_target_m, x_limit_m, obstacles)
+                if plan.ok and followers:
+                    plan = self._keeping_followers_gap(plan, followers)
+                if plan.ok:
+                    return plan
+        assert plan is not None  # at least one planner and one obstacle set
+        return plan
 
-    def _plan_with(self, planner: ArrowClusterPlanner, snap: Snapshot, y_target_m: float, x_limit_m: float) -> Plan:
+    def _plan_with(
+        self,
+        planner: ArrowClusterPlanner,
+        snap: Snapshot,
+        y_target_m: float,
+        x_limit_m: float,
+        obstacles: list[Neighbour],
+    ) -> Plan:
         p, road = planner.cfg, self.sc.road
         assert self.state is not None, "start() first"
-        v = self.state.speed_mps
-        v_end = min(max(p.v_comfort_mps, v - p.v_end_band_mps), v + p.v_end_band_mps)
+        v, v_slot = self.state.speed_mps, self._slot_speed(snap)
         # the ramp lane ends at x_limit: by then the body must have left it (right edge on the line)
         line = 0.5 * (road.main_lane_y_m + road.ramp_lane_y_m)
         side = 1.0 if y_target_m >= self.state.y_m else -1.0
         clear = line + side * 0.5 * self.sc.vehicle.width_m
-        return planner.plan(
-            self.state,
-            y_target_m=y_target_m,
-            x_limit_m=x_limit_m,
-            obstacles=snap.neighbours,
-            desired_speed_mps=self.sc.av.desired_speed_mps,
-            t_now_s=snap.t_rel_s,
-            v_end_mps=v_end,
-            clear_y_m=clear if side > 0 else None,
-        )
+        # eq. 7's v_comfort: the speed of the gap the AV merges into; when no candidate reaches
+        # it within the limits, that speed within the band around the AV's own
+        banded = min(max(v_slot, v - p.v_end_band_mps), v + p.v_end_band_mps)
+        plan: Plan | None = None
+        for v_end in dict.fromkeys((v_slot, banded)):
+            plan = planner.plan(
+                self.state,
+                y_target_m=y_target_m,
+                x_limit_m=x_limit_m,
+                obstacles=obstacles,
+                desired_speed_mps=self.sc.av.desired_speed_mps,
+                t_now_s=snap.t_rel_s,
+                v_end_mps=v_end,
+                clear_y_m=clear if side > 0 else None,
+            )
+            if plan.ok:
+                break
+        assert plan is not None  # the loop runs at least once
+        return plan
 
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
         # the clear rule holds the front bumper's corner line; the turned body's front corner
@@ -194,15 +296,7 @@ class ProposedMethod(Method):
         """Keep the plan while its remainder is safe; otherwise replan or abort."""
         assert self.plan is not None
         assert self.plan.trajectory is not None  # stored plans are ok, so they have one
-        elapsed = snap.t_rel_s - self.plan_t0_s
-        if self.planner.is_safe(self.plan.trajectory, t_from_s=elapsed, obstacles=snap.neighbours):
-            return
-        # a follower closing in on the lane the AV is leaving: braking or turning back would
-        # only bring the two closer, so such a conflict alone keeps the plan (docs/safety.md)
-        ahead_of_it = [n for n in snap.neighbours if not self._origin_follower(n)]
-        if len(ahead_of_it) < len(snap.neighbours) and self.planner.is_safe(
-            self.plan.trajectory, t_from_s=elapsed, obstacles=ahead_of_it
-        ):
+        if self._remainder_safe(snap, self.plan.trajectory, snap.t_rel_s - self.plan_t0_s):
             return
         t = snap.t_rel_s
         if self._try_plan(snap, self.sc.road.main_lane_y_m):
@@ -217,6 +311,90 @@ class ProposedMethod(Method):
         self.plan = back if back.ok else None
         self.plan_t0_s = t
         self.log(t, "abort", "back to the ramp lane" if back.ok else "no safe way back: lane keeping")
+
+    def _remainder_safe(self, snap: Snapshot, tr: QuinticTrajectory, elapsed: float) -> bool:
+        """The rest of the lane change against the traffic: the main-lane vehicles behind the AV
+        with ``planner.prediction`` (drivers who react to it under ``idm_follower``), the others
+        with the planner's own check."""
+        assert self.state is not None, "start() first"
+        behind = self._main_followers(snap)
+        others = [n for n in snap.neighbours if n not in behind]
+        if not self.planner.is_safe(tr, t_from_s=elapsed, obstacles=others):
+            # a follower closing in on the lane the AV is leaving: braking or turning back would
+            # only bring the two closer, so such a conflict alone keeps the plan (docs/safety.md)
+            ahead_of_it = [n for n in others if not self._origin_follower(n)]
+            if len(ahead_of_it) == len(others) or not self.planner.is_safe(tr, t_from_s=elapsed, obstacles=ahead_of_it):
+                return False
+        return self._followers_keep_gap(tr, elapsed, behind)
+
+    def _main_followers(self, snap: Snapshot) -> list[Neighbour]:
+        """The main-lane vehicles wholly behind the AV (their front behind its rear): those the
+        follower prediction applies to; a vehicle alongside is the planner's to judge."""
+        st = self.state
+        assert st is not None, "start() first"
+        rear = st.x_m - self.sc.vehicle.length_m * math.cos(st.heading_rad)
+        return [n for n in snap.neighbours if n.lane == Lane.MAIN and n.state.x_m <= rear]
+
+    def _settle_s(self, followers: list[Neighbour], v_end_mps: float) -> float:
+        """How long after a lane change the followers are checked: until each has had time to
+        react and brake to the AV's end speed, plus the planner's own post horizon (not a fixed
+        constant-speed horizon)."""
+        f = self.sc.planner.follower
+        closing = max(0.0, max(n.state.speed_mps for n in followers) - v_end_mps)
+        return self.sc.planner.post_horizon_s + f.reaction_s + closing / f.max_decel_mps2
+
+    def _follower_conflicts(
+        self, t: np.ndarray, x: np.ndarray, y: np.ndarray, v: np.ndarray, followers: list[Neighbour]
+    ) -> np.ndarray:
+        """Per column of the AV's motion (x, y, v of shape (times, columns), ``t`` seconds from
+        now): does it break the planner's gap rule with a follower predicted by
+        ``planner.prediction`` (as a driver reacting to that motion under ``idm_follower``)?"""
+        p, veh = self.sc.planner, self.sc.vehicle
+        ego = EgoMotion(x_m=x, y_m=y, speed_mps=v, length_m=veh.length_m)
+        pred = predict(followers, t, model=p.prediction, ego=ego, follower=p.follower)
+        width, length = pred.width_m[:, None, None], pred.length_m[:, None, None]
+        overlap = np.abs(y - pred.y_m) < 0.5 * (veh.width_m + width) + p.lateral_margin_m
+        av_ahead = x >= pred.x_m
+        gap = np.where(av_ahead, x - veh.length_m - pred.x_m, pred.x_m - length - x)
+        need = p.safety_gap_m + p.safety_time_gap_s * np.where(av_ahead, pred.speed_mps, v)
+        return np.asarray((overlap & (gap < need)).any(axis=(0, 1)))
+
+    def _followers_keep_gap(self, tr: QuinticTrajectory, elapsed: float, followers: list[Neighbour]) -> bool:
+        """The rest of ``tr`` after ``elapsed`` against the predicted ``followers`` (:meth:`_settle_s`)."""
+        if not followers:
+            return True
+        T = tr.t_end_s
+        # at the simulation's step: what the followers do in between is in the prediction's integration
+        tail = np.arange(0.0, self._settle_s(followers, tr.v_end_mps) + self.dt, self.dt)
+        t = np.concatenate([np.arange(elapsed, T, self.dt), max(T, elapsed) + tail])
+        x, y, v = tr.motion(t)
+        return not bool(self._follower_conflicts(t - elapsed, x[:, None], y[:, None], v[:, None], followers)[0])
+
+    def _keeping_followers_gap(self, plan: Plan, followers: list[Neighbour]) -> Plan:
+        """The cheapest feasible candidate of ``plan`` (by U_total) that also keeps the gap to
+        ``followers`` predicted as drivers; ``plan`` not ok when none does."""
+        c, tr = plan.candidates, plan.trajectory
+        assert tr is not None  # called with an ok plan
+        idx = np.flatnonzero(c.feasible)
+        idx = idx[np.argsort(c.U_total[idx], kind="stable")]
+        t = np.arange(0.0, float(c.t_end_s[idx].max()) + self._settle_s(followers, tr.v_end_mps) + self.dt, self.dt)
+        T, x_end = c.t_end_s[idx], c.x_end_m[idx]
+        a, b = c.yx_coeffs[c.m[idx]], c.xt_coeffs[idx]
+        tc = np.minimum(t[:, None], T)
+        xr = quintic.evaluate(b, tc)
+        v = quintic.evaluate(b, tc, 1) * np.sqrt(1.0 + quintic.evaluate(a, xr, 1) ** 2)
+        y = quintic.evaluate(a, np.minimum(xr, x_end))
+        after = t[:, None] > T
+        xr = np.where(after, x_end + tr.v_end_mps * (t[:, None] - T), xr)
+        v = np.where(after, tr.v_end_mps, v)
+        ok = np.flatnonzero(~self._follower_conflicts(t, c.x0_m + xr, y, v, followers))
+        if not ok.size:
+            return dataclasses.replace(plan, ok=False, chosen=None, trajectory=None)
+        k = int(idx[ok[0]])
+        chosen = dataclasses.replace(
+            tr, a=c.yx_coeffs[c.m[k]], b=c.xt_coeffs[k], x_end_m=float(c.x_end_m[k]), t_end_s=float(c.t_end_s[k])
+        )
+        return dataclasses.replace(plan, chosen=k, trajectory=chosen)
 
     def _back_plan(self, snap: Snapshot) -> Plan:
         """A way back to the ramp-lane centre. Back there the AV must still be able to stop
@@ -268,23 +446,72 @@ class ProposedMethod(Method):
         ahead = [n for n in snap.neighbours if n.state.x_m > self.state.x_m and in_band(n)]
         return min(ahead, key=lambda n: n.state.x_m, default=None)
 
-    def _brake_along(self, leader: Neighbour | None, *, stop_at_x_m: float | None = None) -> tuple[float, float]:
-        """One IDM step (x, longitudinal speed) behind ``leader``, up to the hard-braking limit."""
+    def _main_step(self, snap: Snapshot) -> VehicleState:
+        """Merged: the ramp's speed law toward the main-lane leader (toward V_des, closing to the
+        planner's gap rule plus ``decision.gap_margin_m``), and IDM's braking (its interaction
+        term, with the planner's gap rule as its s0 and T) when the leader comes closer."""
+        st = self.state
+        assert st is not None, "start() first"
+        lead = snap.leader(Lane.MAIN, x_m=st.x_m)
+        car = None if lead is None else Car(lead.vid, lead.state.x_m, lead.state.speed_mps, lead.length_m)
+        a = adapt_accel(self.rules, x_m=st.x_m, speed_mps=st.speed_mps, t_s=0.0, leader=car, on_ramp=False)
+        if lead is not None:
+            idm, p = self.sc.idm, self.sc.planner
+            a = min(
+                a,
+                idm_interaction_accel(
+                    accel_mps2=idm.max_accel_mps2,
+                    comfort_decel_mps2=idm.comfort_decel_mps2,
+                    min_gap_m=p.safety_gap_m,
+                    time_headway_s=p.safety_time_gap_s,
+                    speed_mps=st.speed_mps,
+                    gap_m=lead.state.x_m - lead.length_m - st.x_m,
+                    leader_speed_mps=lead.state.speed_mps,
+                ),
+            )
+        x, v, a_eff = self.advance(st, accel_mps2=a)
+        return VehicleState(x_m=x, y_m=self.sc.road.main_lane_y_m, heading_rad=0.0, speed_mps=v, accel_mps2=a_eff)
+
+    def _brake_along(
+        self, leader: Neighbour | None, *, stop_at_x_m: float | None = None, accel_mps2: float = math.inf
+    ) -> tuple[float, float]:
+        """One IDM step (x, longitudinal speed) behind ``leader``, up to the hard-braking limit,
+        and at most ``accel_mps2``."""
         st = self.state
         assert st is not None, "start() first"
         along = VehicleState(x_m=st.x_m, y_m=st.y_m, heading_rad=0.0, speed_mps=st.speed_mps * math.cos(st.heading_rad))
-        a = self._idm_behind(along, leader, self.sc.av.desired_speed_mps)
+        a = min(self._idm_behind(along, leader, self.sc.av.desired_speed_mps), accel_mps2)
         x, v_x, _ = self.advance(along, accel_mps2=a, stop_at_x_m=stop_at_x_m)
         return x, v_x
 
     def _keep_lane_step(self, snap: Snapshot) -> VehicleState:
-        """No safe way back, body within the ramp lane: hold y, brake for what is ahead, stop
-        before the ramp end."""
-        assert self.state is not None, "start() first"
-        x, v = self._brake_along(self._band_leader(snap, to_y_m=self.state.y_m), stop_at_x_m=self.sc.road.ramp_length_m)
-        return VehicleState(
-            x_m=x, y_m=self.state.y_m, heading_rad=0.0, speed_mps=v, accel_mps2=(v - self.state.speed_mps) / self.dt
+        """No safe way back, body within the ramp lane: toward the chosen gap like on the ramp,
+        braking for what is ahead in either lane (stopping before the ramp end), and the heading
+        straightened as fast as the steering and lateral acceleration limits allow (holding y at
+        once would be a kink in the driven path)."""
+        st = self.state
+        assert st is not None and self.gap is not None, "start() first; the gap is chosen in this phase"
+        veh = self.sc.vehicle
+        _, v = self._brake_along(
+            self._band_leader(snap, to_y_m=st.y_m),
+            stop_at_x_m=self.sc.road.ramp_length_m,
+            accel_mps2=self.gap.accel_mps2,
         )
+        travel = 0.5 * (st.speed_mps + v) * self.dt
+        kappa = 0.0
+        if travel > 1e-9:
+            k_max = min(
+                math.tan(veh.max_steer_rad) / veh.wheelbase_m, veh.max_lat_accel_mps2 / max(v, st.speed_mps) ** 2
+            )
+            kappa = min(max(-st.heading_rad / travel, -k_max), k_max)
+        moved = bicycle.step(
+            st,
+            speed_mps=travel / self.dt,
+            steer_rad=float(bicycle.steer_from_curvature(kappa, wheelbase_m=veh.wheelbase_m)),
+            dt_s=self.dt,
+            wheelbase_m=veh.wheelbase_m,
+        )
+        return dataclasses.replace(moved, speed_mps=v, accel_mps2=(v - st.speed_mps) / self.dt)
 
     def _commit_step(self, snap: Snapshot) -> VehicleState:
         """Along the plan's path y(x), braking for the nearest vehicle in the band it sweeps."""
@@ -315,7 +542,12 @@ class ProposedMethod(Method):
 
     # -- records ----------------------------------------------------------------------
     def telemetry(self) -> dict[str, Any]:
-        return {"c_av_s": self.unsat.c_av_s, "c_vir_s": self.unsat.c_vir_s}
+        return {
+            "c_av_s": self.unsat.c_av_s,
+            "c_vir_s": self.unsat.c_vir_s,
+            "v_vir_mps": math.nan if self.twin is None else self.twin.speed_mps,
+            "gap_leader": "" if self.gap is None else self.gap.key,
+        }
 
     def artifacts(self) -> dict[str, Any]:
         """The first plan's candidate table (Figs 2-3) and its sampled candidate paths."""

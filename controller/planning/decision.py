@@ -1,48 +1,91 @@
-"""Accumulated unsatisfactory level (eqs 2-4) and the lane-change trigger.
+"""The decision: accumulated unsatisfactory levels (eqs 2-4), the trigger, V_vir, and the gap.
 
-Eq. 3: ``C_AV += (V_des - v_AV) / V_des * dt`` every step; eq. 4 the same for the
-virtual main-lane vehicle, ``C_vir += (V_des - V_vir) / V_des * dt``. Eq. 2 prints
-``* t`` (the time point), which would weight late steps more and makes the units
-inconsistent with eqs 3-4; the per-step ``dt`` form is used. Both sums are seconds
-of "time lost at the desired speed"; driving faster than V_des lowers them.
+**Unsatisfaction.** Eq. 3: ``C_AV = integral of (V_des - v_AV) / V_des dt``; eq. 4 the
+same for the virtual main-lane vehicle, ``C_vir = integral of (V_des - V_vir) / V_des dt``.
+Eq. 2 prints ``* t`` (the time point), which would weight late steps more and makes the
+units inconsistent with eqs 3-4; the per-step form is used, integrated with the
+trapezoid rule between the samples (exact for the AV, whose speed changes linearly
+within a step). Both levels are seconds of "time lost at the desired speed"; driving
+faster than V_des lowers them.
 
-Trigger rule (the paper only says "exceeds a predefined threshold"): change lanes
-when
+**Trigger** (the paper only says "exceeds a predefined threshold"): change lanes when
 
     C_AV >= threshold_s  and  C_AV - C_vir >= gain_threshold_s
 
-that is, the AV has lost enough time on the ramp *and* the main lane is not worse
-than the ramp (this is how C_vir enters: a congested main lane, whose virtual
-vehicle is as unsatisfied as the AV, holds the decision back) -- or mandatorily
-when the distance to the ramp end is at most ``mandatory_distance_m``.
+or mandatorily when the distance to the ramp end is at most ``mandatory_distance_m``.
+The time of the decision is where the rule becomes true between two samples, the
+levels and the distance interpolated linearly within the step: it is not a multiple of
+the step. :data:`THRESHOLD_PRINCIPLE` states how the threshold is chosen.
 
-Reset: only :meth:`Unsatisfaction.reset` clears the sums (the loop calls it when
-the merge completes). An aborted lane change does not reset them, so the decision
-fires again as soon as the planner finds a safe candidate.
+**V_vir** is the speed of a virtual twin of the AV in the main lane (:class:`VirtualTwin`):
+it starts at the AV's speed and drives by IDM's free-road law toward the speed of the
+gap the AV has chosen (the speed of the gap's leader, the FV when the AV goes behind
+it; V_des in a gap with nobody ahead). Its speed is integrated, so V_vir is continuous
+whatever the traffic does. C_vir enters the rule through the gain: a main lane whose
+twin has lost clearly more time than the AV holds the decision back.
+
+**Gap** (:func:`evaluate_gaps`, :func:`select_gap`): every gap of the main lane in sensing
+range (behind each main-lane vehicle, and ahead of them all) is rolled out over
+``gap_horizon_s`` with the law by which the AV adapts its speed to it, the traffic at
+constant speed. A gap is feasible when the AV is inside its safe window (the planner's
+gap rule to its leader and follower, with a faster follower's closing over the lane
+change) at a point from which a lane change still clears the ramp lane before it ends.
+Its cost is the time lost against V_des over the horizon by the AV and by the follower
+it merges in front of (everyone's time counts the same). The AV takes the cheapest and
+changes its choice only when another gap costs ``gap_hysteresis_s`` less.
+
+Reset: only :meth:`Unsatisfaction.reset` clears the sums (the method calls it when the
+merge completes). An aborted lane change does not reset them, so the decision stays on.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 
-from controller.config import DecisionConfig
+from controller.config import DecisionConfig, IDMConfig, Scenario
+from controller.domain.idm import idm_accel, stop_cap_accel
 
-# Slack on the threshold comparisons so float summation of n equal steps triggers
-# at the step the exact arithmetic gives (see :func:`decision_time_s`).
-_TOL = 1e-9
+THRESHOLD_PRINCIPLE = (
+    "The decision threshold is a choice, not the paper's: the AV decides once it has lost one car "
+    "length (4.5 m) of travel against its desired speed, threshold = L / V_des = 4.5 / 26.4 = 0.17 s; "
+    "the decision time then follows from the traffic through the AV's speed."
+)
+
+# Minimum-jerk lane change y = w (10 u^3 - 15 u^4 + 6 u^5), u = x / x_e: peak of y'' x_e^2 / w ...
+_MIN_JERK_PEAK = 5.7735
+_MIN_JERK_OVERLAP = 0.37  # ... and the fraction u where the AV has moved 1 m of the 3.5 m (lateral overlap)
+
+
+def _true_from(g0: float, g1: float) -> tuple[float, float] | None:
+    """Where a quantity going linearly from g0 to g1 over [0, 1] is >= 0 (an interval or None)."""
+    if g0 >= 0.0 and g1 >= 0.0:
+        return 0.0, 1.0
+    if g0 < 0.0 <= g1:
+        return g0 / (g0 - g1), 1.0
+    if g1 < 0.0 <= g0:
+        return 0.0, g0 / (g0 - g1)
+    return None
+
+
+def _both(a: tuple[float, float] | None, b: tuple[float, float] | None) -> tuple[float, float] | None:
+    if a is None or b is None or max(a[0], b[0]) > min(a[1], b[1]):
+        return None
+    return max(a[0], b[0]), min(a[1], b[1])
 
 
 class Unsatisfaction:
-    """Per-step accumulator of C_AV and C_vir (eqs 3-4) with the trigger rule."""
+    """C_AV and C_vir (eqs 3-4) accumulated over time-stamped samples, with the trigger rule."""
 
-    def __init__(self, cfg: DecisionConfig, *, desired_speed_mps: float, step_s: float) -> None:
-        if desired_speed_mps <= 0 or step_s <= 0:
-            raise ValueError("desired_speed_mps and step_s must be > 0")
+    def __init__(self, cfg: DecisionConfig, *, desired_speed_mps: float) -> None:
+        if desired_speed_mps <= 0:
+            raise ValueError("desired_speed_mps must be > 0")
         self._cfg = cfg
         self._v_des = desired_speed_mps
-        self._dt = step_s
         self._c_av = 0.0
         self._c_vir = 0.0
+        self._last: tuple[float, float, float, float] | None = None  # t, v_av, v_vir, distance
 
     @property
     def c_av_s(self) -> float:
@@ -54,24 +97,36 @@ class Unsatisfaction:
         """C_vir (eq. 4), seconds."""
         return self._c_vir
 
-    def update(self, v_av_mps: float, v_vir_mps: float | None) -> None:
-        """Add one step of eqs 3-4. ``v_vir_mps=None`` (empty main-lane window) counts as V_des."""
-        v_vir = self._v_des if v_vir_mps is None else v_vir_mps
-        self._c_av += (self._v_des - v_av_mps) / self._v_des * self._dt
-        self._c_vir += (self._v_des - v_vir) / self._v_des * self._dt
+    def _margins(self, c_av: float, c_vir: float, distance_m: float) -> tuple[float, float, float]:
+        cfg = self._cfg
+        return (c_av - cfg.threshold_s, c_av - c_vir - cfg.gain_threshold_s, cfg.mandatory_distance_m - distance_m)
 
-    def should_change(self, *, distance_to_ramp_end_m: float) -> bool:
-        """The trigger rule of the module docstring."""
-        if distance_to_ramp_end_m <= self._cfg.mandatory_distance_m:
-            return True
-        return (
-            self._c_av >= self._cfg.threshold_s - _TOL and self._c_av - self._c_vir >= self._cfg.gain_threshold_s - _TOL
-        )
+    def update(self, t_s: float, v_av_mps: float, v_vir_mps: float, *, distance_to_ramp_end_m: float) -> float | None:
+        """Add the sample at ``t_s`` (eqs 3-4 from the previous one) and return the time at which
+        the rule became true since the previous sample, interpolated within the step (None
+        when it did not; the first sample only starts the sums and can trigger at ``t_s``)."""
+        last = self._last
+        self._last = (t_s, v_av_mps, v_vir_mps, distance_to_ramp_end_m)
+        if last is None:
+            ok = self._margins(self._c_av, self._c_vir, distance_to_ramp_end_m)
+            return t_s if ok[2] >= 0.0 or (ok[0] >= 0.0 and ok[1] >= 0.0) else None
+        t0, v_av0, v_vir0, d0 = last
+        dt = t_s - t0
+        if dt <= 0.0:
+            raise ValueError("samples must come in increasing time")
+        before = self._margins(self._c_av, self._c_vir, d0)
+        self._c_av += (1.0 - 0.5 * (v_av0 + v_av_mps) / self._v_des) * dt
+        self._c_vir += (1.0 - 0.5 * (v_vir0 + v_vir_mps) / self._v_des) * dt
+        after = self._margins(self._c_av, self._c_vir, distance_to_ramp_end_m)
+        spans = [_true_from(b, a) for b, a in zip(before, after, strict=True)]
+        starts = [s[0] for s in (_both(spans[0], spans[1]), spans[2]) if s is not None]
+        return t0 + min(starts) * dt if starts else None
 
     def reset(self) -> None:
-        """Clear both sums (merge completed)."""
+        """Clear both sums (merge completed); the next sample starts them again."""
         self._c_av = 0.0
         self._c_vir = 0.0
+        self._last = None
 
 
 def decision_time_s(
@@ -80,30 +135,406 @@ def decision_time_s(
     gain_threshold_s: float,
     desired_speed_mps: float,
     speed_mps: float,
-    step_s: float,
     vir_speed_mps: float | None = None,
 ) -> float:
-    """Analytic time of the (non-mandatory) trigger at constant speeds.
+    """Analytic time of the (non-mandatory) trigger at constant speeds, from C = 0 at t = 0.
 
-    After k updates C_AV = k r dt with r = (V_des - v)/V_des, and C_AV - C_vir =
-    k g dt with g = r - r_vir. The decision time is k* dt for the first k* >= 1 with
-    ``k r dt >= threshold`` and ``k g dt >= gain`` (same slack as
-    :meth:`Unsatisfaction.should_change`); for a positive rate that is
-    ``k >= threshold / (r dt)``, i.e. ``threshold / r`` rounded up to the step.
-    Returns inf when no k satisfies both.
+    C_AV = r t with r = (V_des - v)/V_des, C_AV - C_vir = g t with g = r - r_vir: the first
+    t >= 0 with ``r t >= threshold`` and ``g t >= gain``; inf when there is none.
     """
     v_vir = desired_speed_mps if vir_speed_mps is None else vir_speed_mps
     r_av = (desired_speed_mps - speed_mps) / desired_speed_mps
     r_gain = r_av - (desired_speed_mps - v_vir) / desired_speed_mps
-    k_lo, k_hi = 1, math.inf
+    lo, hi = 0.0, math.inf
     for need, rate in ((threshold_s, r_av), (gain_threshold_s, r_gain)):
-        bound = (need - _TOL) / (rate * step_s) if rate != 0 else None
         if rate > 0:
-            assert bound is not None  # rate != 0
-            k_lo = max(k_lo, math.ceil(bound))
+            lo = max(lo, need / rate)
         elif rate < 0:
-            assert bound is not None  # rate != 0
-            k_hi = min(k_hi, math.floor(bound))
-        elif need - _TOL > 0:
+            hi = min(hi, need / rate)
+        elif need > 0:
             return math.inf
-    return k_lo * step_s if k_lo <= k_hi else math.inf
+    return lo if lo <= hi else math.inf
+
+
+class VirtualTwin:
+    """The virtual main-lane vehicle of eq. 4: its speed is V_vir.
+
+    It starts at the AV's speed and drives by IDM's free-road law toward a reference speed
+    (the chosen gap's), within the vehicle's acceleration limits, so its speed is continuous.
+    """
+
+    def __init__(self, idm: IDMConfig, *, speed_mps: float, accel_mps2: float, decel_mps2: float) -> None:
+        self._idm = idm
+        self._limits = (-decel_mps2, accel_mps2)
+        self.speed_mps = speed_mps
+
+    def step(self, reference_speed_mps: float, dt_s: float) -> float:
+        """Advance by ``dt_s`` toward ``reference_speed_mps``; returns the new speed."""
+        a = idm_accel(
+            self._idm,
+            speed_mps=self.speed_mps,
+            desired_speed_mps=reference_speed_mps,
+            gap_m=None,
+            leader_speed_mps=None,
+        )
+        a = min(max(a, self._limits[0]), self._limits[1])
+        self.speed_mps = max(self.speed_mps + a * dt_s, 0.0)
+        return self.speed_mps
+
+
+# -- the gap ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Car:
+    """A vehicle on one lane, longitudinally: front bumper, speed, length, and the acceleration
+    it is predicted to keep up to ``speed_cap_mps`` (0: constant speed)."""
+
+    vid: str
+    x_m: float
+    speed_mps: float
+    length_m: float
+    accel_mps2: float = 0.0
+    speed_cap_mps: float = math.inf
+
+    def at(self, t_s: float) -> float:
+        """Front bumper ``t_s`` from now."""
+        a, v, cap = self.accel_mps2, self.speed_mps, max(self.speed_cap_mps, self.speed_mps)
+        if a <= 0.0:
+            return self.x_m + v * t_s
+        t_cap = (cap - v) / a
+        if t_s <= t_cap:
+            return self.x_m + v * t_s + 0.5 * a * t_s * t_s
+        return self.x_m + v * t_cap + 0.5 * a * t_cap * t_cap + cap * (t_s - t_cap)
+
+    def speed_at(self, t_s: float) -> float:
+        if self.accel_mps2 <= 0.0:
+            return self.speed_mps
+        return min(self.speed_mps + self.accel_mps2 * t_s, max(self.speed_cap_mps, self.speed_mps))
+
+    def reacting(self, t_react_s: float, speed_mps: float, decel_mps2: float) -> Car:
+        """This car as a driver who, from ``t_react_s`` on, brakes at ``decel_mps2`` down to
+        ``speed_mps`` (when faster) and then keeps it."""
+        return _Reacting(
+            self.vid,
+            self.x_m,
+            self.speed_mps,
+            self.length_m,
+            self.accel_mps2,
+            self.speed_cap_mps,
+            self,
+            t_react_s,
+            speed_mps,
+            decel_mps2,
+        )
+
+
+@dataclass(frozen=True)
+class _Reacting(Car):
+    base: Car | None = None
+    t_react_s: float = 0.0
+    target_mps: float = 0.0
+    decel_mps2: float = 1.0
+
+    def _after(self, t_s: float) -> tuple[float, float, float]:
+        """(time braking, time after it, speed at the reaction) for ``t_s`` past the reaction."""
+        assert self.base is not None
+        v_r = self.base.speed_at(self.t_react_s)
+        braking = max(0.0, v_r - self.target_mps) / self.decel_mps2
+        dt = t_s - self.t_react_s
+        return min(dt, braking), max(0.0, dt - braking), v_r
+
+    def at(self, t_s: float) -> float:
+        assert self.base is not None
+        if t_s <= self.t_react_s:
+            return self.base.at(t_s)
+        tb, ta, v_r = self._after(t_s)
+        return (
+            self.base.at(self.t_react_s) + v_r * tb - 0.5 * self.decel_mps2 * tb * tb + min(v_r, self.target_mps) * ta
+        )
+
+    def speed_at(self, t_s: float) -> float:
+        assert self.base is not None
+        if t_s <= self.t_react_s:
+            return self.base.speed_at(t_s)
+        tb, _, v_r = self._after(t_s)
+        return v_r - self.decel_mps2 * tb
+
+
+@dataclass(frozen=True)
+class GapRules:
+    """Everything the gap rollouts use, from the scenario (:meth:`from_scenario`)."""
+
+    desired_speed_mps: float
+    accel_mps2: float  # the AV adapts its speed within [-decel, accel] ...
+    decel_mps2: float
+    max_decel_mps2: float  # ... and brakes harder only for the ramp-lane leader and the ramp end
+    approach_decel_mps2: float  # it closes a distance at most this fast (relative deceleration)
+    position_time_s: float  # and closes a small distance error with this time constant
+    length_m: float
+    safety_gap_m: float  # the planner's gap rule: gap + time gap x the speed of the one behind
+    safety_time_gap_s: float
+    longest_lane_change_s: float  # the planner's longest lane change, its end-speed band ...
+    end_speed_band_mps: float
+    post_horizon_s: float  # ... and how long after it its gap rule is checked
+    follower_reaction_s: float | None  # idm_follower: a follower reacts this long after the AV entered its lane ...
+    follower_decel_mps2: float  # ... and brakes at this
+    margin_m: float
+    horizon_s: float
+    step_s: float
+    hysteresis_s: float
+    stop_x_m: float  # the AV can always stop here (the ramp-end cap) ...
+    stop_decel_mps2: float  # ... at this
+    clear_x_m: float  # a lane change must have cleared the ramp lane here
+    clear_fraction: float  # fraction of a minimum-jerk lane change at which its body has left the ramp lane
+    min_lane_change_m: float  # the shortest lane change the steering limit allows
+    lane_change_time_s: float  # the shortest lane change the lateral acceleration limit allows, in time
+    idm: IDMConfig
+
+    @classmethod
+    def from_scenario(cls, sc: Scenario) -> GapRules:
+        road, veh, p, d = sc.road, sc.vehicle, sc.planner, sc.decision
+        w = abs(road.main_lane_y_m - road.ramp_lane_y_m)
+        # the body has left the ramp lane when its near edge is on the lane line: y = w/2 + width/2
+        clear = min(1.0, (0.5 * w + 0.5 * veh.width_m) / w)
+        kappa_max = math.tan(veh.max_steer_rad) / veh.wheelbase_m
+        lc_time = math.sqrt(_MIN_JERK_PEAK * w / veh.max_lat_accel_mps2)  # v^2 y'' <= a_lat: x_e >= v t
+        return cls(
+            desired_speed_mps=sc.av.desired_speed_mps,
+            accel_mps2=veh.max_accel_mps2,
+            decel_mps2=sc.idm.comfort_decel_mps2,
+            max_decel_mps2=veh.max_decel_mps2,
+            approach_decel_mps2=sc.idm.comfort_decel_mps2,
+            position_time_s=sc.idm.time_headway_s,
+            length_m=veh.length_m,
+            safety_gap_m=p.safety_gap_m,
+            safety_time_gap_s=p.safety_time_gap_s,
+            longest_lane_change_s=p.t_max_s,
+            end_speed_band_mps=p.v_end_band_mps,
+            post_horizon_s=p.post_horizon_s,
+            follower_reaction_s=p.follower.reaction_s if p.prediction == "idm_follower" else None,
+            follower_decel_mps2=p.follower.max_decel_mps2,
+            margin_m=d.gap_margin_m,
+            horizon_s=d.gap_horizon_s,
+            step_s=sc.run.step_s,
+            hysteresis_s=d.gap_hysteresis_s,
+            stop_x_m=road.ramp_length_m - sc.idm.ramp_end_stop_margin_m,
+            stop_decel_mps2=sc.idm.ramp_end_decel_mps2,
+            clear_x_m=road.ramp_length_m - 0.5 * veh.width_m,
+            clear_fraction=_min_jerk_fraction(clear),
+            min_lane_change_m=math.sqrt(_MIN_JERK_PEAK * w / kappa_max),
+            lane_change_time_s=lc_time,
+            idm=sc.idm,
+        )
+
+    @property
+    def start_lead_s(self) -> float:
+        """How long the shortest lane change takes to reach the main lane (lateral overlap): a
+        lane change may begin that long before the AV is inside its gap."""
+        return _MIN_JERK_OVERLAP * self.lane_change_time_s
+
+    def can_start(
+        self,
+        x_m: float,
+        speed_mps: float,
+        t_s: float,
+        *,
+        leader: Car | None,
+        follower: Car | None,
+        slot_speed_mps: float,
+    ) -> bool:
+        """Whether a lane change begun at ``t_s`` from (``x_m``, ``speed_mps``) fits the gap, early
+        enough to clear the ramp lane before it ends. For the shortest lane change the limits
+        allow and for the planner's longest, the AV's speed goes linearly to the gap's (within
+        ``v_end_band_mps`` of its own) over the lane change and stays there; it must keep the
+        planner's gap rule to both when its body reaches the main lane and when the planner's
+        check ends, ``post_horizon_s`` after the lane change."""
+        if x_m > self.last_start_x_m(speed_mps):
+            return False
+        v_end = min(max(slot_speed_mps, speed_mps - self.end_speed_band_mps), speed_mps + self.end_speed_band_mps)
+        for duration in (self.lane_change_time_s,):
+
+            def state(tau: float, duration: float = duration) -> tuple[float, float, float]:
+                """(t, x, v) ``tau`` after the start."""
+                ramp = min(tau, duration)
+                x = x_m + speed_mps * ramp + 0.5 * (v_end - speed_mps) * ramp * ramp / duration
+                v = speed_mps + (v_end - speed_mps) * ramp / duration
+                return t_s + tau, x + v_end * (tau - ramp), v
+
+            checks = [state(_MIN_JERK_OVERLAP * duration)]
+            if follower is None or self.follower_reaction_s is None:
+                checks.append(state(duration + self.post_horizon_s))
+            else:  # a driver: it reacts once the AV's centre is in its lane (half-way) and brakes to its speed
+                t_react = 0.5 * duration + self.follower_reaction_s
+                t_match = t_react + max(0.0, follower.speed_at(t_s + t_react) - v_end) / self.follower_decel_mps2
+                checks.append(state(max(t_match, duration)))
+                follower = follower.reacting(t_s + t_react, v_end, self.follower_decel_mps2)
+            if all(self._fits(t, x, v, leader, follower) for t, x, v in checks):
+                return True
+        return False
+
+    def _fits(self, t_s: float, x_m: float, speed_mps: float, leader: Car | None, follower: Car | None) -> bool:
+        """The planner's gap rule at one instant: bumper to bumper at least ``safety_gap_m`` plus
+        ``safety_time_gap_s`` times the speed of the one behind."""
+        if follower is not None:
+            rear_room = x_m - self.length_m - follower.at(t_s)
+            if rear_room < self.safety_gap_m + self.safety_time_gap_s * follower.speed_at(t_s):
+                return False
+        if leader is not None:
+            front_room = leader.at(t_s) - leader.length_m - x_m
+            if front_room < self.safety_gap_m + self.safety_time_gap_s * speed_mps:
+                return False
+        return True
+
+    def last_start_x_m(self, speed_mps: float) -> float:
+        """The last front-bumper x from which a lane change at ``speed_mps`` still clears the ramp lane."""
+        length = max(self.min_lane_change_m, self.lane_change_time_s * speed_mps)
+        return self.clear_x_m - self.clear_fraction * length
+
+
+def _min_jerk_fraction(y_frac: float) -> float:
+    """u in [0, 1] where the minimum-jerk profile 10u^3 - 15u^4 + 6u^5 reaches ``y_frac`` (bisection)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if mid**3 * (10.0 - 15.0 * mid + 6.0 * mid * mid) < y_frac:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+@dataclass(frozen=True)
+class GapOption:
+    """One gap of the main lane and what its rollout found."""
+
+    leader: Car | None  # the main-lane vehicle the AV would follow (None: ahead of everyone)
+    follower: Car | None  # the one it would merge in front of (None: behind everyone in range)
+    feasible: bool  # the AV gets inside the safe window while a lane change still clears the ramp
+    ready_s: float  # when (inf: never within the horizon)
+    cost_s: float  # time lost against V_des over the horizon, by the AV and the follower
+    accel_mps2: float  # the AV's acceleration now, toward this gap
+    slot_speed_mps: float  # the gap's speed: the leader's (at most V_des), V_des without one
+
+    @property
+    def key(self) -> str:
+        """Identifies the gap from one step to the next: the vehicle it lies behind ("" for
+        the gap ahead of everyone)."""
+        return "" if self.leader is None else self.leader.vid
+
+
+def adapt_accel(
+    rules: GapRules, *, x_m: float, speed_mps: float, t_s: float, leader: Car | None, on_ramp: bool
+) -> float:
+    """The AV's acceleration toward the slot behind ``leader`` (free toward V_des without one).
+
+    The slot's front edge is the planner's gap rule behind the leader, ``gap_margin_m``
+    inside; the AV's reference speed is the leader's plus what closes the distance to that
+    edge, linearly (``position_time_s``) for small distances and at ``approach_decel_mps2``
+    for large ones, within [0, V_des]; the acceleration tracks it with a quarter of that time
+    constant (the two loops are then critically damped), within the adaptation limits.
+    """
+    v_des = rules.desired_speed_mps
+    if leader is None:
+        v_ref = v_des
+    else:
+        edge = leader.at(t_s) - leader.length_m - rules.safety_gap_m - rules.safety_time_gap_s * speed_mps
+        e = edge - rules.margin_m - x_m
+        v_lead = min(leader.speed_at(t_s), v_des)
+        dv = math.copysign(min(abs(e) / rules.position_time_s, math.sqrt(2.0 * rules.approach_decel_mps2 * abs(e))), e)
+        v_ref = v_lead + dv
+        if on_ramp and e < 0.0:
+            # the slot is behind: no slower than lets it come level half-way to the last point
+            # from which a lane change still clears the ramp (the other half is the margin)
+            room = 0.5 * (rules.last_start_x_m(speed_mps) - x_m)
+            if room > 0.0:
+                v_ref = max(v_ref, v_lead * room / (room - e))
+        v_ref = min(max(v_ref, 0.0), v_des)
+    a = (v_ref - speed_mps) / max(0.25 * rules.position_time_s, rules.step_s)
+    a = min(max(a, -rules.decel_mps2), rules.accel_mps2)
+    if on_ramp:  # the ramp-end cap brakes as hard as it has to
+        cap = stop_cap_accel(
+            x_m, speed_mps, stop_x_m=rules.stop_x_m, decel_mps2=rules.stop_decel_mps2, dt_s=rules.step_s
+        )
+        a = max(min(a, cap), -rules.max_decel_mps2)
+    return a
+
+
+def _ramp_leader_accel(rules: GapRules, x: float, v: float, t: float, ramp_leader: Car | None) -> float:
+    if ramp_leader is None:
+        return math.inf
+    return idm_accel(
+        rules.idm,
+        speed_mps=v,
+        desired_speed_mps=rules.desired_speed_mps,
+        gap_m=ramp_leader.at(t) - ramp_leader.length_m - x,
+        leader_speed_mps=ramp_leader.speed_at(t),
+    )
+
+
+def rollout_gap(
+    rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, leader: Car | None, follower: Car | None
+) -> GapOption:
+    """Roll the AV out toward the gap between ``leader`` and ``follower`` (see the module docstring)."""
+    v_des, h, n = rules.desired_speed_mps, rules.step_s, max(1, round(rules.horizon_s / rules.step_s))
+    slot_speed = v_des if leader is None else min(leader.speed_mps, v_des)
+    x, v, cost, ready, first = x_m, speed_mps, 0.0, math.inf, math.nan
+    for k in range(n):
+        t = k * h
+        if ready == math.inf and rules.can_start(
+            x,
+            v,
+            t,
+            leader=leader,
+            follower=follower,
+            slot_speed_mps=slot_speed if leader is None else min(leader.speed_at(t), v_des),
+        ):
+            ready = t
+        on_ramp = ready == math.inf
+        a = adapt_accel(rules, x_m=x, speed_mps=v, t_s=t, leader=leader, on_ramp=on_ramp)
+        if on_ramp:  # and so does the ramp-lane leader
+            a = max(min(a, _ramp_leader_accel(rules, x, v, t, ramp_leader)), -rules.max_decel_mps2)
+        if k == 0:
+            first = a
+        v_new = min(max(v + a * h, 0.0), v_des)
+        cost += (1.0 - 0.5 * (v + v_new) / v_des) * h
+        if not on_ramp and follower is not None:  # it slows to the AV's speed behind it
+            cost += max(0.0, follower.speed_at(t) - 0.5 * (v + v_new)) / v_des * h
+        x += 0.5 * (v + v_new) * h
+        v = v_new
+    feasible = ready < math.inf
+    return GapOption(
+        leader=leader,
+        follower=follower,
+        feasible=feasible,
+        ready_s=ready,
+        cost_s=cost if feasible else math.inf,
+        accel_mps2=first,
+        slot_speed_mps=slot_speed,
+    )
+
+
+def evaluate_gaps(
+    rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, main: Sequence[Car]
+) -> list[GapOption]:
+    """Every gap of the main lane ``main`` (any order): ahead of all, then behind each vehicle."""
+    cars = sorted(main, key=lambda c: c.x_m, reverse=True)
+    bounds: list[Car | None] = [None, *cars, None]
+    return [
+        rollout_gap(rules, x_m=x_m, speed_mps=speed_mps, ramp_leader=ramp_leader, leader=lead, follower=foll)
+        for lead, foll in zip(bounds[:-1], bounds[1:], strict=True)
+    ]
+
+
+def select_gap(options: Sequence[GapOption], *, previous: str | None, rules: GapRules) -> GapOption:
+    """The cheapest feasible gap, keeping the previous choice unless another is
+    ``hysteresis_s`` cheaper. With no feasible gap: the one behind the rear-most vehicle
+    (slow down and let everything in range pass)."""
+    if not options:
+        raise ValueError("no gap to choose from (there is always the one ahead of everyone)")
+    feasible = [o for o in options if o.feasible]
+    if not feasible:
+        return options[-1]
+    best = min(feasible, key=lambda o: o.cost_s)
+    kept = next((o for o in feasible if o.key == previous), None)
+    if kept is not None and kept.cost_s <= best.cost_s + rules.hysteresis_s:
+        return kept
+    return best

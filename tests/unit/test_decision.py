@@ -1,115 +1,197 @@
-"""Accumulated unsatisfactory level (eqs 2-4) and the trigger rule."""
+"""The decision on plain numbers: eqs 2-4 with the interpolated trigger, V_vir, and the gap."""
 
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
-from controller.config import DecisionConfig
-from controller.planning.decision import Unsatisfaction, decision_time_s
+from controller.config import DecisionConfig, IDMConfig, Scenario
+from controller.planning.decision import (
+    THRESHOLD_PRINCIPLE,
+    Car,
+    GapRules,
+    Unsatisfaction,
+    VirtualTwin,
+    adapt_accel,
+    decision_time_s,
+    evaluate_gaps,
+    rollout_gap,
+    select_gap,
+)
 
-V_DES, DT = 26.4, 0.1
+V_DES, DT, FAR = 26.4, 0.1, 1e6
 
 
-def _run_until_trigger(
-    u: Unsatisfaction, v_av: float, v_vir: float | None, *, max_steps: int = 10000, far_m: float = 1e6
-) -> float:
-    for k in range(1, max_steps + 1):
-        u.update(v_av, v_vir)
-        if u.should_change(distance_to_ramp_end_m=far_m):
-            return k * DT
+def _trigger(u: Unsatisfaction, speeds: np.ndarray, vir: np.ndarray, room: np.ndarray | None = None) -> float:
+    """Feed time-stamped samples every DT; the first interpolated trigger time (inf: none)."""
+    for k, (v, w) in enumerate(zip(speeds, vir, strict=True)):
+        hit = u.update(k * DT, float(v), float(w), distance_to_ramp_end_m=FAR if room is None else float(room[k]))
+        if hit is not None:
+            return hit
     return math.inf
 
 
-def test_accumulates_per_step_not_times_t():
-    u = Unsatisfaction(DecisionConfig(), desired_speed_mps=V_DES, step_s=DT)
-    for _ in range(7):
-        u.update(22.0, 25.0)
-    assert u.c_av_s == pytest.approx(7 * (V_DES - 22.0) / V_DES * DT, rel=1e-12)
-    assert u.c_vir_s == pytest.approx(7 * (V_DES - 25.0) / V_DES * DT, rel=1e-12)
+def test_threshold_is_one_car_length_at_the_desired_speed():
+    sc = Scenario()
+    assert sc.decision.threshold_s == pytest.approx(round(sc.vehicle.length_m / sc.av.desired_speed_mps, 2))
+    assert "choice" in THRESHOLD_PRINCIPLE and "4.5 / 26.4" in THRESHOLD_PRINCIPLE
 
 
-@pytest.mark.parametrize("v_av", [5.0, 15.0, 20.0, 22.0, 24.0, 26.0])
-@pytest.mark.parametrize("threshold", [0.05, 0.18, 0.5])
-def test_decision_time_equals_the_analytic_value_at_constant_speed(v_av, threshold):
-    cfg = DecisionConfig(threshold_s=threshold, gain_threshold_s=0.0)
-    u = Unsatisfaction(cfg, desired_speed_mps=V_DES, step_s=DT)
-    simulated = _run_until_trigger(u, v_av, None)
+def test_levels_are_the_trapezoid_integral_of_the_time_lost():
+    u = Unsatisfaction(DecisionConfig(threshold_s=100.0), desired_speed_mps=V_DES)
+    t = np.arange(0, 31) * DT
+    v = 18.0 + 2.0 * t  # linear: the trapezoid rule is exact
+    for k in range(t.size):
+        u.update(t[k], v[k], 25.0, distance_to_ramp_end_m=FAR)
+    T = t[-1]
+    assert u.c_av_s == pytest.approx(T - (18.0 * T + T * T) / V_DES, rel=1e-12)
+    assert u.c_vir_s == pytest.approx(T * (1.0 - 25.0 / V_DES), rel=1e-12)
+
+
+@pytest.mark.parametrize("v_av", [5.0, 15.0, 22.0, 24.0, 26.0])
+@pytest.mark.parametrize("threshold", [0.05, 0.17, 0.5])
+def test_decision_time_is_interpolated_within_the_step(v_av, threshold):
+    cfg = DecisionConfig(threshold_s=threshold, gain_threshold_s=-100.0)
+    n = 2000
+    got = _trigger(Unsatisfaction(cfg, desired_speed_mps=V_DES), np.full(n, v_av), np.full(n, V_DES))
+    exact = threshold * V_DES / (V_DES - v_av)
     analytic = decision_time_s(
-        threshold_s=threshold, gain_threshold_s=0.0, desired_speed_mps=V_DES, speed_mps=v_av, step_s=DT
+        threshold_s=threshold, gain_threshold_s=-100.0, desired_speed_mps=V_DES, speed_mps=v_av, vir_speed_mps=V_DES
     )
-    assert simulated == pytest.approx(analytic, abs=1e-9)
-    # threshold / rate, rounded up to the step
-    rate = (V_DES - v_av) / V_DES
-    assert analytic == pytest.approx(math.ceil(threshold / rate / DT - 1e-9) * DT, abs=1e-9)
+    assert got == pytest.approx(exact, rel=1e-9) and analytic == pytest.approx(exact, rel=1e-12)
 
 
-def test_default_threshold_at_the_papers_speeds():
-    # 22 m/s against 26.4 m/s: rate 1/6, 0.19 s threshold -> 1.14 s -> 12 steps
-    cfg = DecisionConfig()
-    t = decision_time_s(
-        threshold_s=cfg.threshold_s,
-        gain_threshold_s=cfg.gain_threshold_s,
-        desired_speed_mps=V_DES,
-        speed_mps=22.0,
-        step_s=DT,
-    )
-    assert t == pytest.approx(1.2)
-    u = Unsatisfaction(cfg, desired_speed_mps=V_DES, step_s=DT)
-    assert _run_until_trigger(u, 22.0, V_DES) == pytest.approx(1.2)
+def test_decision_time_follows_the_speed_profile():
+    """Braking makes the AV unsatisfied sooner than accelerating does: the decision time
+    depends on what the AV does, here within one step of the exact root."""
+    cfg = DecisionConfig(threshold_s=0.17, gain_threshold_s=-100.0)
+    t = np.arange(0, 100) * DT
+    times = {}
+    for a in (-2.0, 0.0, 1.5):
+        v = np.clip(22.0 + a * t, 0.0, V_DES)
+        times[a] = _trigger(Unsatisfaction(cfg, desired_speed_mps=V_DES), v, np.full(t.size, V_DES))
+        # exact: (V_des - 22) t - a t^2 / 2 = 0.17 V_des
+        r = np.roots([-0.5 * a, V_DES - 22.0, -0.17 * V_DES]) if a else np.array([0.17 * V_DES / (V_DES - 22.0)])
+        exact = min(x.real for x in np.atleast_1d(r) if abs(x.imag) < 1e-12 and x.real > 0)
+        assert times[a] == pytest.approx(exact, abs=1e-3)
+    assert times[-2.0] < times[0.0] < times[1.5]
+    assert times[0.0] == pytest.approx(1.02, abs=1e-9)  # 0.17 / (4.4 / 26.4), not on the 0.1 s grid
 
 
-def test_gain_condition_uses_c_vir():
-    cfg = DecisionConfig(threshold_s=0.18, gain_threshold_s=0.2)
-    # the main lane is as slow as the ramp: C_AV - C_vir stays 0, no discretionary change
-    assert _run_until_trigger(Unsatisfaction(cfg, desired_speed_mps=V_DES, step_s=DT), 20.0, 20.0) == math.inf
-    # a faster main lane: both conditions, the gain one binds here
-    simulated = _run_until_trigger(Unsatisfaction(cfg, desired_speed_mps=V_DES, step_s=DT), 20.0, 25.0)
-    analytic = decision_time_s(
-        threshold_s=0.18, gain_threshold_s=0.2, desired_speed_mps=V_DES, speed_mps=20.0, step_s=DT, vir_speed_mps=25.0
-    )
-    assert simulated == pytest.approx(analytic, abs=1e-9)
-    # C_AV - C_vir grows at (25 - 20) / 26.4 per second: 0.2 s of gain after 1.056 s -> 1.1 s
-    assert analytic == pytest.approx(math.ceil(0.2 / ((25.0 - 20.0) / V_DES) / DT - 1e-9) * DT)
-    assert analytic > decision_time_s(
-        threshold_s=0.18, gain_threshold_s=0.0, desired_speed_mps=V_DES, speed_mps=20.0, step_s=DT
+def test_gain_condition_holds_back_a_worse_main_lane():
+    cfg = DecisionConfig(threshold_s=0.17, gain_threshold_s=-0.17)
+    n = 300
+    # the twin is far slower than the AV: C_AV - C_vir falls below -0.17 before C_AV reaches 0.17
+    assert _trigger(Unsatisfaction(cfg, desired_speed_mps=V_DES), np.full(n, 24.0), np.full(n, 5.0)) == math.inf
+    got = _trigger(Unsatisfaction(cfg, desired_speed_mps=V_DES), np.full(n, 20.0), np.full(n, 21.0))
+    assert got == pytest.approx(
+        decision_time_s(
+            threshold_s=0.17, gain_threshold_s=-0.17, desired_speed_mps=V_DES, speed_mps=20.0, vir_speed_mps=21.0
+        ),
+        rel=1e-9,
     )
 
 
-def test_faster_than_desired_never_triggers_but_mandatory_does():
-    u = Unsatisfaction(DecisionConfig(mandatory_distance_m=40.0), desired_speed_mps=V_DES, step_s=DT)
-    assert _run_until_trigger(u, 28.0, None, max_steps=500) == math.inf
+def test_mandatory_trigger_interpolates_the_distance():
+    u = Unsatisfaction(DecisionConfig(mandatory_distance_m=40.0), desired_speed_mps=V_DES)
+    room = 60.0 - 30.0 * np.arange(10) * DT  # 40 m is passed at t = 2/3 s
+    assert _trigger(u, np.full(10, 30.0), np.full(10, V_DES), room) == pytest.approx(2.0 / 3.0, rel=1e-9)
+
+
+def test_faster_than_desired_never_triggers_and_reset_restarts():
+    u = Unsatisfaction(DecisionConfig(), desired_speed_mps=V_DES)
+    assert _trigger(u, np.full(500, 28.0), np.full(500, V_DES)) == math.inf
     assert u.c_av_s < 0
-    assert not u.should_change(distance_to_ramp_end_m=40.1)
-    assert u.should_change(distance_to_ramp_end_m=40.0)
-    assert (
-        decision_time_s(threshold_s=0.18, gain_threshold_s=0.0, desired_speed_mps=V_DES, speed_mps=28.0, step_s=DT)
-        == math.inf
-    )
-
-
-def test_only_reset_clears_the_sums():
-    u = Unsatisfaction(DecisionConfig(), desired_speed_mps=V_DES, step_s=DT)
-    t = _run_until_trigger(u, 22.0, None)
-    assert t < math.inf
-    for _ in range(30):  # e.g. an aborted lane change: the decision stays on
-        u.update(22.0, None)
-        assert u.should_change(distance_to_ramp_end_m=1e6)
     u.reset()
     assert (u.c_av_s, u.c_vir_s) == (0.0, 0.0)
-    assert not u.should_change(distance_to_ramp_end_m=1e6)
-
-
-def test_empty_main_lane_window_counts_as_desired_speed():
-    a = Unsatisfaction(DecisionConfig(), desired_speed_mps=V_DES, step_s=DT)
-    b = Unsatisfaction(DecisionConfig(), desired_speed_mps=V_DES, step_s=DT)
-    for _ in range(5):
-        a.update(21.0, None)
-        b.update(21.0, V_DES)
-    assert a.c_vir_s == b.c_vir_s == 0.0
-
-
-def test_rejects_non_positive_desired_speed():
+    assert u.update(100.0, 10.0, V_DES, distance_to_ramp_end_m=FAR) is None  # the first sample starts the sums
+    with pytest.raises(ValueError, match="increasing"):
+        u.update(100.0, 10.0, V_DES, distance_to_ramp_end_m=FAR)
     with pytest.raises(ValueError):
-        Unsatisfaction(DecisionConfig(), desired_speed_mps=0.0, step_s=DT)
-    assert dataclasses.is_dataclass(DecisionConfig())
+        Unsatisfaction(DecisionConfig(), desired_speed_mps=0.0)
+
+
+def test_virtual_twin_is_continuous_and_reaches_its_reference():
+    idm = IDMConfig()
+    twin = VirtualTwin(idm, speed_mps=22.0, accel_mps2=3.0, decel_mps2=6.0)
+    speeds = [twin.speed_mps]
+    for ref in [26.4] * 100 + [15.0] * 100:  # the chosen gap changes: the reference jumps, V_vir does not
+        speeds.append(twin.step(ref, DT))
+    steps = np.diff(speeds)
+    assert np.abs(steps).max() <= 6.0 * DT + 1e-12  # within the vehicle's limits every step
+    assert (steps[:100] > 0).all() and (steps[100:] < 0).all()  # straight toward each reference ...
+    assert 25.5 < speeds[100] < 26.4 and speeds[-1] == pytest.approx(15.0, abs=0.2)  # ... never past it
+
+
+# -- gaps ----------------------------------------------------------------------------------------
+SC = Scenario()
+RULES = GapRules.from_scenario(SC)
+
+
+def test_last_start_follows_from_the_vehicle_limits():
+    # minimum-jerk lane change over 3.5 m: the lateral limit needs x_e >= v sqrt(5.7735 * 3.5 / 4);
+    # the body clears the ramp lane at y = (1.75 + 1) / 3.5 of the way, u = 0.6256
+    u = next(u for u in np.linspace(0, 1, 200001) if u**3 * (10 - 15 * u + 6 * u * u) >= 2.75 / 3.5)
+    length = 22.0 * math.sqrt(5.7735 * 3.5 / 4.0)
+    assert RULES.last_start_x_m(22.0) == pytest.approx(179.0 - u * length, abs=1e-3)
+    kappa = math.tan(0.5) / 2.7  # from a stop: the steering limit
+    assert RULES.last_start_x_m(0.0) == pytest.approx(179.0 - u * math.sqrt(5.7735 * 3.5 / kappa), abs=1e-3)
+
+
+def test_car_prediction_accelerates_to_its_cap_then_cruises():
+    car = Car("c", 10.0, 20.0, 4.5, accel_mps2=2.0, speed_cap_mps=24.0)
+    assert car.speed_at(1.0) == 22.0 and car.speed_at(5.0) == 24.0
+    assert car.at(2.0) == pytest.approx(10.0 + 40.0 + 4.0)
+    assert car.at(4.0) == pytest.approx(10.0 + 40.0 + 4.0 + 48.0) and car.at(6.0) == pytest.approx(102.0 + 48.0)
+    brake = car.reacting(1.0, 18.0, 2.0)  # from t = 1 s it brakes at 2 m/s^2 from 22 to 18 m/s
+    assert brake.speed_at(2.0) == pytest.approx(20.0) and brake.speed_at(10.0) == pytest.approx(18.0)
+    assert brake.at(3.0) == pytest.approx(car.at(1.0) + 22.0 * 2.0 - 4.0)
+    assert brake.at(5.0) == pytest.approx(car.at(1.0) + (22.0 * 2.0 - 4.0) + 18.0 * 2.0)
+
+
+def test_free_road_single_gap_accelerates_to_the_desired_speed():
+    (opt,) = evaluate_gaps(RULES, x_m=40.0, speed_mps=22.0, ramp_leader=None, main=[])
+    assert opt.leader is None and opt.follower is None and opt.feasible and opt.ready_s == 0.0
+    assert opt.slot_speed_mps == V_DES and opt.accel_mps2 == pytest.approx(SC.vehicle.max_accel_mps2)
+
+
+def test_behind_a_leader_the_slot_edge_is_the_planners_rule():
+    # a leader 60 m ahead at 22 m/s: closes to its slot; right at the edge it holds the leader's speed
+    lead = Car("l", 100.0, 22.0, 4.5)
+    assert adapt_accel(RULES, x_m=40.0, speed_mps=22.0, t_s=0.0, leader=lead, on_ramp=False) > 0
+    edge = 100.0 - 4.5 - SC.planner.safety_gap_m - SC.planner.safety_time_gap_s * 22.0 - SC.decision.gap_margin_m
+    assert adapt_accel(RULES, x_m=edge, speed_mps=22.0, t_s=0.0, leader=lead, on_ramp=False) == pytest.approx(0.0)
+    # alongside: falls back at the comfortable deceleration
+    assert adapt_accel(RULES, x_m=100.0, speed_mps=22.0, t_s=0.0, leader=lead, on_ramp=False) == pytest.approx(
+        -SC.idm.comfort_decel_mps2
+    )
+    # near the ramp end the stop cap brakes harder than comfortably
+    near_end = adapt_accel(RULES, x_m=150.0, speed_mps=22.0, t_s=0.0, leader=None, on_ramp=True)
+    assert near_end < -SC.idm.comfort_decel_mps2
+
+
+def test_a_slow_follower_behind_is_passed_a_fast_one_is_let_by():
+    slow = Car("f", 20.0, 18.0, 4.5)  # 20 m behind, 4 m/s slower
+    ahead, behind = evaluate_gaps(RULES, x_m=40.0, speed_mps=22.0, ramp_leader=None, main=[slow])
+    assert ahead.follower == slow and behind.leader == slow
+    assert ahead.feasible and ahead.cost_s < behind.cost_s
+    assert select_gap([ahead, behind], previous=None, rules=RULES) is ahead
+    fast = Car("f", 35.0, 30.0, 4.5)  # 5 m behind, faster than the AV can go
+    ahead, behind = evaluate_gaps(RULES, x_m=40.0, speed_mps=22.0, ramp_leader=None, main=[fast])
+    assert not ahead.feasible and behind.feasible
+    assert behind.accel_mps2 < 0  # falls back to let it by
+    assert select_gap([ahead, behind], previous="", rules=RULES) is behind
+
+
+def test_a_gap_too_small_is_infeasible_and_hysteresis_keeps_a_choice():
+    lead, foll = Car("l", 60.0, 24.0, 4.5), Car("f", 45.0, 24.0, 4.5)  # 10.5 m between them
+    opt = rollout_gap(RULES, x_m=40.0, speed_mps=22.0, ramp_leader=None, leader=lead, follower=foll)
+    assert not opt.feasible and opt.cost_s == math.inf
+    a = dataclasses.replace(opt, feasible=True, cost_s=1.0, leader=Car("a", 0, 0, 4.5))
+    b = dataclasses.replace(opt, feasible=True, cost_s=1.0 - 0.5 * RULES.hysteresis_s, leader=Car("b", 0, 0, 4.5))
+    c = dataclasses.replace(opt, feasible=True, cost_s=1.0 - 2.0 * RULES.hysteresis_s, leader=Car("c", 0, 0, 4.5))
+    assert select_gap([a, b], previous="a", rules=RULES) is a  # not enough cheaper to switch
+    assert select_gap([a, b, c], previous="a", rules=RULES) is c
+    assert select_gap([a, b], previous=None, rules=RULES) is b
+    assert select_gap([opt, opt], previous=None, rules=RULES) is opt  # nothing feasible: the last one
