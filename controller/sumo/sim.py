@@ -217,7 +217,9 @@ class Sim:
     def clear_unsafe(self, *, lane: Lane, x_m: float, speed_mps: float, vtype: str = HUMAN_TYPE) -> list[str]:
         """Remove background vehicles on ``lane`` that leave a vehicle of ``vtype`` placed at
         ``x_m`` with ``speed_mps`` less than SUMO's secure gap, ahead (a slow leader) or
-        behind (a fast follower): SUMO refuses such an insertion. Returns their ids."""
+        behind (a fast follower): SUMO refuses such an insertion. The gaps are taken one step
+        ahead, where SUMO checks them (it inserts after the vehicles of that step have moved).
+        Returns their ids."""
         k, t = self.k.vehicle, self.k.vehicletype
         length = self.sc.vehicle.length_m
 
@@ -230,7 +232,9 @@ class Sim:
         for vid in k.getIDList():
             if self._lane_of.get(k.getLaneID(vid)) != lane:
                 continue
+            # SUMO inserts after the step's moves: judge the gap where the other will be then
             x, v = float(k.getPosition(vid)[0]), float(k.getSpeed(vid))
+            x += v * self.sc.run.step_s
             if x > x_m:  # a leader: our gap to its rear
                 need = secure_gap_m(speed_mps, tau, decel, v, float(k.getDecel(vid))) + min_gap
                 unsafe = x - float(k.getLength(vid)) - x_m < need
