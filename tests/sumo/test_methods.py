@@ -1,13 +1,17 @@
-"""The baseline driving methods complete the paper scenario in real SUMO."""
+"""The driving methods in real SUMO: the baselines complete the paper scenario; the proposed method's
+driven motion keeps the limits, it merges without stopping and its decision depends on the traffic."""
 
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from analysis.metrics import comfort_metrics
+from controller.cli import main
 from controller.run.loop import run_to_dir
 from controller.run.spec import RunSpec
 
@@ -31,3 +35,66 @@ def test_apf_respects_the_vehicle_limits(quick, tmp_path):
     assert a.max() <= quick.vehicle.max_accel_mps2 + 1e-6 and a.min() >= -quick.vehicle.max_decel_mps2 - 1e-6
     # the heading never exceeds the APF's own bound toward the target lane
     assert np.abs(st["av_heading_rad"]).max() <= quick.apf.max_heading_rad + 0.05
+
+
+# -- the proposed method over a small real sweep ----------------------------------------------------
+GRID = ["sweep.methods=['proposed']", "sweep.distances_m=[-12.0, -4.0, 4.0, 12.0]", "sweep.trials=2", "run.warmup_s=10"]
+
+
+@pytest.fixture(scope="module")
+def proposed_sweep(paper_toml, tmp_path_factory):
+    out = tmp_path_factory.mktemp("proposed_sweep")
+    args = ["sweep", str(paper_toml), "--out", str(out), "--workers", "2"]
+    assert main([*args, *(a for kv in GRID for a in ("--set", kv))]) == 0
+    runs = pd.read_parquet(out / "runs.parquet")
+    steps = {r: pd.read_parquet(out / "runs" / r / "steps.parquet") for r in runs["run_id"]}
+    return runs, steps
+
+
+def _menger_lateral(x: np.ndarray, y: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Curvature of the circle through each three consecutive driven positions, and v^2 kappa."""
+    a = np.hypot(np.diff(x)[:-1], np.diff(y)[:-1])
+    b = np.hypot(np.diff(x)[1:], np.diff(y)[1:])
+    c = np.hypot(x[2:] - x[:-2], y[2:] - y[:-2])
+    cross = (x[1:-1] - x[:-2]) * (y[2:] - y[1:-1]) - (y[1:-1] - y[:-2]) * (x[2:] - x[1:-1])
+    moving = (a > 1e-3) & (b > 1e-3)
+    kappa = np.where(moving, 2.0 * np.abs(cross) / np.where(moving, a * b * c, 1.0), 0.0)
+    v = 0.5 * (a + b) / dt
+    return kappa, v * v * kappa
+
+
+def test_proposed_drives_within_the_vehicle_limits(proposed_sweep, paper):
+    """What is driven (steps.parquet), not only what is planned, keeps the configured
+    acceleration, lateral-acceleration and steering limits; the report's comfort numbers are
+    the same v^2 kappa."""
+    runs, steps = proposed_sweep
+    veh, dt = paper.vehicle, paper.run.step_s
+    kappa_max = math.tan(veh.max_steer_rad) / veh.wheelbase_m
+    peaks = comfort_metrics(
+        pd.concat([s.assign(run_id=r, method="proposed") for r, s in steps.items()]),
+        step_s=dt,
+        road_end_x_m=paper.road.main_length_m,
+    ).set_index("run_id")
+    for run_id, st in steps.items():
+        st = st[st["av_x_m"] < paper.road.main_length_m - 1.0]  # SUMO stops the AV at its route's end
+        v = st["av_speed_mps"].to_numpy()
+        a = np.diff(v) / dt
+        assert a.max() <= veh.max_accel_mps2 + 1e-6 and a.min() >= -veh.max_decel_mps2 - 1e-6, run_id
+        acc = st["av_accel_mps2"].to_numpy()
+        assert acc.max() <= veh.max_accel_mps2 + 1e-6 and acc.min() >= -veh.max_decel_mps2 - 1e-6, run_id
+        kappa, lat = _menger_lateral(st["av_x_m"].to_numpy(), st["av_y_m"].to_numpy(), dt)
+        # the planner checks its samples; between them, and for the 0.1 s sampling of the path, 1 %
+        assert lat.max() <= 1.01 * veh.max_lat_accel_mps2, run_id
+        assert kappa.max() <= 1.01 * kappa_max, run_id
+        assert peaks.loc[run_id, "peak_lat_accel_mps2"] == pytest.approx(lat.max(), rel=1e-9)
+    assert max(peaks["peak_lat_accel_mps2"]) > 0.5  # the lane changes are in there
+
+
+def test_proposed_merges_without_stopping_and_decides_with_the_traffic(proposed_sweep):
+    runs, _ = proposed_sweep
+    assert (runs["status"] == "ok").all() and runs["merged"].all()
+    assert not runs["stopped_on_ramp"].any() and (runs["av_caused_collisions"] == 0).all()
+    t = runs["decision_time_s"].to_numpy(float)
+    assert np.isfinite(t).all() and len(set(np.round(t, 6))) >= 3  # not one constant
+    assert not np.allclose(t * 10.0, np.round(t * 10.0))  # interpolated, not on the 0.1 s grid
+    assert (t <= runs["lane_change_start_s"].to_numpy(float)).all()
