@@ -18,8 +18,10 @@ the AV's candidate:
   the vehicle follows the AV's planned position by IDM, braking at most
   ``follower.max_decel_mps2``. This needs the AV's planned motion at the same times
   (``ego``); without it nobody has anything to react to and the model is constant
-  velocity. Leaders never react (the AV is not ahead of them), so only followers
-  differ from constant velocity. The margins of the model (a 1 s reaction where
+  velocity. Leaders never react (the AV is not ahead of them). With or without ``ego``, a
+  vehicle braking harder than ``follower.comfort_decel_mps2`` on its own is predicted to
+  go on braking, to a stop (an emergency is not assumed to end; SUMO's dawdling, at most
+  sigma x accel = 1.3 m/s^2, is not braking). The margins of the model (a 1 s reaction where
   SUMO's drivers react within a 0.1 s step; at most 2 m/s^2 of braking where they
   can brake 4.5 m/s^2) are stated in ``scenarios/paper.toml`` and
   ``docs/paper-mapping.md``.
@@ -107,17 +109,20 @@ def predict(
         ],
         dtype=float,
     ).reshape(n, 7)
+    f = follower or FollowerConfig()
     if model == "idm_follower" and ego is not None and n > 0:
-        return _idm_followers(st, t, ego, follower or FollowerConfig())
+        return _idm_followers(st, t, ego, f)
     x0, y0, h, v0, a = st[:, :5].T.reshape((5, n) + (1,) * t.ndim)  # per obstacle, broadcast over time
-    if model == "constant_acceleration":
+    if model == "idm_follower":  # nobody to react to: constant velocity, hard braking goes on
+        a = np.where(a < -f.comfort_decel_mps2, a, 0.0)
+    if model != "constant_velocity":
         # time until a braking vehicle stops (inf when it does not brake)
         t_stop = np.where(a < 0, -v0 / np.where(a < 0, a, -1.0), np.inf)
         tc = np.minimum(t, t_stop)
         dist = v0 * tc + 0.5 * a * tc * tc
         speed = np.maximum(v0 + a * tc, 0.0)
         vx, vy = np.cos(h), np.sin(h)  # displacement = distance along the heading
-    else:  # constant velocity, also idm_follower without an AV to react to
+    else:
         dist = t
         speed = np.repeat(st[:, 3], t.size).reshape((n,) + t.shape)
         vx, vy = v0 * np.cos(h), v0 * np.sin(h)  # displacement = velocity * t
@@ -137,7 +142,8 @@ def _idm_followers(st: NDArray[np.float64], t: NDArray[np.float64], ego: EgoMoti
     ex, ey, ev = (np.broadcast_to(a, shape) for a in arrays)
     n = st.shape[0]
     col = (n,) + (1,) * (ndim - 1)  # a neighbour's constants against one time row
-    x0, y0, h, v0 = (st[:, i].reshape(col) for i in range(4))
+    x0, y0, h, v0, a0 = (st[:, i].reshape(col) for i in range(5))
+    brake = np.where(a0 < -f.comfort_decel_mps2, a0, 0.0)  # its own hard braking goes on (to a stop)
     rear0 = x0 + ego.length_m  # the AV's rear is ahead of the neighbour's front when x_AV > this + s cos(h)
     cos_h, sin_h = np.cos(h), np.sin(h)
     inv_v2 = 1.0 / np.maximum(v0, 0.1) ** 2  # it wants the speed it has
@@ -163,12 +169,12 @@ def _idm_followers(st: NDArray[np.float64], t: NDArray[np.float64], ego: EgoMoti
             inside = (np.abs(y_av - y0 - s * sin_h) < f.reacts_within_m) & (gap > 0.0)
             np.minimum(entered, t_now, out=entered)
             entered[~inside] = math.inf
-            acc = 1.0 - (v * v * inv_v2) ** half_delta
+            acc = np.where(brake < 0.0, brake / f.accel_mps2, 1.0 - (v * v * inv_v2) ** half_delta)
             reacting = t_now - entered >= f.reaction_s - 1e-9
             if reacting.any():
                 s_star = f.min_gap_m + np.maximum(0.0, v * (f.time_headway_s + (v - v_av) * c_dv))
                 acc -= reacting * (s_star / np.maximum(gap, 0.1)) ** 2
-            acc = np.clip(f.accel_mps2 * acc, -f.max_decel_mps2, f.accel_mps2)
+            acc = np.clip(f.accel_mps2 * acc, np.minimum(-f.max_decel_mps2, brake), f.accel_mps2)
             v_new = np.maximum(v + acc * dt, 0.0)
             s += 0.5 * (v + v_new) * dt
             v = v_new

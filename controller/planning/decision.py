@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from controller.config import DecisionConfig, IDMConfig, Scenario
 from controller.domain.idm import idm_accel, stop_cap_accel
@@ -185,8 +185,9 @@ class VirtualTwin:
 # -- the gap ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Car:
-    """A vehicle on one lane, longitudinally: front bumper, speed, length, and the acceleration
-    it is predicted to keep up to ``speed_cap_mps`` (0: constant speed)."""
+    """A vehicle on one lane, longitudinally: front bumper, speed, length; the acceleration it is
+    predicted to keep up to ``speed_cap_mps`` (0: constant speed); and, from ``react_at_s`` on
+    (:meth:`reacting`), braking at ``react_decel_mps2`` down to ``react_speed_mps``."""
 
     vid: str
     x_m: float
@@ -194,69 +195,42 @@ class Car:
     length_m: float
     accel_mps2: float = 0.0
     speed_cap_mps: float = math.inf
+    react_at_s: float = math.inf
+    react_speed_mps: float = 0.0
+    react_decel_mps2: float = 1.0
+
+    def _free(self, t_s: float) -> tuple[float, float]:
+        """(front bumper, speed) ``t_s`` from now, before any reaction."""
+        a, v, cap = self.accel_mps2, self.speed_mps, max(self.speed_cap_mps, self.speed_mps)
+        if a <= 0.0:
+            return self.x_m + v * t_s, v
+        t_cap = (cap - v) / a
+        if t_s <= t_cap:
+            return self.x_m + v * t_s + 0.5 * a * t_s * t_s, v + a * t_s
+        return self.x_m + v * t_cap + 0.5 * a * t_cap * t_cap + cap * (t_s - t_cap), cap
+
+    def _state(self, t_s: float) -> tuple[float, float]:
+        if t_s <= self.react_at_s:
+            return self._free(t_s)
+        x_r, v_r = self._free(self.react_at_s)
+        braking = max(0.0, v_r - self.react_speed_mps) / self.react_decel_mps2
+        tb = min(t_s - self.react_at_s, braking)
+        x = x_r + v_r * tb - 0.5 * self.react_decel_mps2 * tb * tb
+        v = v_r - self.react_decel_mps2 * tb
+        return x + v * (t_s - self.react_at_s - tb), v
 
     def at(self, t_s: float) -> float:
         """Front bumper ``t_s`` from now."""
-        a, v, cap = self.accel_mps2, self.speed_mps, max(self.speed_cap_mps, self.speed_mps)
-        if a <= 0.0:
-            return self.x_m + v * t_s
-        t_cap = (cap - v) / a
-        if t_s <= t_cap:
-            return self.x_m + v * t_s + 0.5 * a * t_s * t_s
-        return self.x_m + v * t_cap + 0.5 * a * t_cap * t_cap + cap * (t_s - t_cap)
+        return self._state(t_s)[0]
 
     def speed_at(self, t_s: float) -> float:
-        if self.accel_mps2 <= 0.0:
-            return self.speed_mps
-        return min(self.speed_mps + self.accel_mps2 * t_s, max(self.speed_cap_mps, self.speed_mps))
+        """Speed ``t_s`` from now."""
+        return self._state(t_s)[1]
 
     def reacting(self, t_react_s: float, speed_mps: float, decel_mps2: float) -> Car:
         """This car as a driver who, from ``t_react_s`` on, brakes at ``decel_mps2`` down to
-        ``speed_mps`` (when faster) and then keeps it."""
-        return _Reacting(
-            self.vid,
-            self.x_m,
-            self.speed_mps,
-            self.length_m,
-            self.accel_mps2,
-            self.speed_cap_mps,
-            self,
-            t_react_s,
-            speed_mps,
-            decel_mps2,
-        )
-
-
-@dataclass(frozen=True)
-class _Reacting(Car):
-    base: Car | None = None
-    t_react_s: float = 0.0
-    target_mps: float = 0.0
-    decel_mps2: float = 1.0
-
-    def _after(self, t_s: float) -> tuple[float, float, float]:
-        """(time braking, time after it, speed at the reaction) for ``t_s`` past the reaction."""
-        assert self.base is not None
-        v_r = self.base.speed_at(self.t_react_s)
-        braking = max(0.0, v_r - self.target_mps) / self.decel_mps2
-        dt = t_s - self.t_react_s
-        return min(dt, braking), max(0.0, dt - braking), v_r
-
-    def at(self, t_s: float) -> float:
-        assert self.base is not None
-        if t_s <= self.t_react_s:
-            return self.base.at(t_s)
-        tb, ta, v_r = self._after(t_s)
-        return (
-            self.base.at(self.t_react_s) + v_r * tb - 0.5 * self.decel_mps2 * tb * tb + min(v_r, self.target_mps) * ta
-        )
-
-    def speed_at(self, t_s: float) -> float:
-        assert self.base is not None
-        if t_s <= self.t_react_s:
-            return self.base.speed_at(t_s)
-        tb, _, v_r = self._after(t_s)
-        return v_r - self.decel_mps2 * tb
+        ``speed_mps`` (when faster) and then keeps its speed."""
+        return replace(self, react_at_s=t_react_s, react_speed_mps=speed_mps, react_decel_mps2=decel_mps2)
 
 
 @dataclass(frozen=True)
@@ -272,8 +246,7 @@ class GapRules:
     length_m: float
     safety_gap_m: float  # the planner's gap rule: gap + time gap x the speed of the one behind
     safety_time_gap_s: float
-    longest_lane_change_s: float  # the planner's longest lane change, its end-speed band ...
-    end_speed_band_mps: float
+    end_speed_band_mps: float  # the planner's end-speed band ...
     post_horizon_s: float  # ... and how long after it its gap rule is checked
     follower_reaction_s: float | None  # idm_follower: a follower reacts this long after the AV entered its lane ...
     follower_decel_mps2: float  # ... and brakes at this
@@ -307,7 +280,6 @@ class GapRules:
             length_m=veh.length_m,
             safety_gap_m=p.safety_gap_m,
             safety_time_gap_s=p.safety_time_gap_s,
-            longest_lane_change_s=p.t_max_s,
             end_speed_band_mps=p.v_end_band_mps,
             post_horizon_s=p.post_horizon_s,
             follower_reaction_s=p.follower.reaction_s if p.prediction == "idm_follower" else None,
@@ -342,34 +314,36 @@ class GapRules:
         slot_speed_mps: float,
     ) -> bool:
         """Whether a lane change begun at ``t_s`` from (``x_m``, ``speed_mps``) fits the gap, early
-        enough to clear the ramp lane before it ends. For the shortest lane change the limits
-        allow and for the planner's longest, the AV's speed goes linearly to the gap's (within
-        ``v_end_band_mps`` of its own) over the lane change and stays there; it must keep the
-        planner's gap rule to both when its body reaches the main lane and when the planner's
-        check ends, ``post_horizon_s`` after the lane change."""
+        enough to clear the ramp lane before it ends.
+
+        The lane change is the shortest the lateral-acceleration limit allows (a
+        minimum-jerk ``lane_change_time_s``); the AV's speed goes linearly to the gap's, within
+        the planner's end-speed band of its own, over it and stays there. The AV must keep the
+        planner's gap rule to both when its body reaches the main lane, and when the check
+        ends: ``post_horizon_s`` after the lane change for a follower at constant speed, or once
+        a follower predicted as a driver (it reacts ``follower_reaction_s`` after the AV's
+        centre is in its lane, half-way) has braked to the AV's speed.
+        """
         if x_m > self.last_start_x_m(speed_mps):
             return False
-        v_end = min(max(slot_speed_mps, speed_mps - self.end_speed_band_mps), speed_mps + self.end_speed_band_mps)
-        for duration in (self.lane_change_time_s,):
+        band, duration = self.end_speed_band_mps, self.lane_change_time_s
+        v_end = min(max(slot_speed_mps, speed_mps - band), speed_mps + band)
 
-            def state(tau: float, duration: float = duration) -> tuple[float, float, float]:
-                """(t, x, v) ``tau`` after the start."""
-                ramp = min(tau, duration)
-                x = x_m + speed_mps * ramp + 0.5 * (v_end - speed_mps) * ramp * ramp / duration
-                v = speed_mps + (v_end - speed_mps) * ramp / duration
-                return t_s + tau, x + v_end * (tau - ramp), v
+        def state(tau: float) -> tuple[float, float, float]:
+            """(t, x, v) ``tau`` after the start."""
+            ramp = min(tau, duration)
+            x = x_m + speed_mps * ramp + 0.5 * (v_end - speed_mps) * ramp * ramp / duration
+            return t_s + tau, x + v_end * (tau - ramp), speed_mps + (v_end - speed_mps) * ramp / duration
 
-            checks = [state(_MIN_JERK_OVERLAP * duration)]
-            if follower is None or self.follower_reaction_s is None:
-                checks.append(state(duration + self.post_horizon_s))
-            else:  # a driver: it reacts once the AV's centre is in its lane (half-way) and brakes to its speed
-                t_react = 0.5 * duration + self.follower_reaction_s
-                t_match = t_react + max(0.0, follower.speed_at(t_s + t_react) - v_end) / self.follower_decel_mps2
-                checks.append(state(max(t_match, duration)))
-                follower = follower.reacting(t_s + t_react, v_end, self.follower_decel_mps2)
-            if all(self._fits(t, x, v, leader, follower) for t, x, v in checks):
-                return True
-        return False
+        checks = [state(_MIN_JERK_OVERLAP * duration)]
+        if follower is None or self.follower_reaction_s is None:
+            checks.append(state(duration + self.post_horizon_s))
+        else:
+            t_react = 0.5 * duration + self.follower_reaction_s
+            t_match = t_react + max(0.0, follower.speed_at(t_s + t_react) - v_end) / self.follower_decel_mps2
+            checks.append(state(max(t_match, duration)))
+            follower = follower.reacting(t_s + t_react, v_end, self.follower_decel_mps2)
+        return all(self._fits(t, x, v, leader, follower) for t, x, v in checks)
 
     def _fits(self, t_s: float, x_m: float, speed_mps: float, leader: Car | None, follower: Car | None) -> bool:
         """The planner's gap rule at one instant: bumper to bumper at least ``safety_gap_m`` plus
