@@ -218,8 +218,8 @@ class ProposedMethod(Method):
     def _plan(self, snap: Snapshot, y_target_m: float, x_limit_m: float) -> Plan:
         """The paper's cluster; near the ramp end or when slow, the short one if that fails.
 
-        Toward the main lane a plan must also keep the gap to the main-lane vehicles behind the
-        AV predicted by ``planner.prediction`` (:meth:`_followers_keep_gap`). Under
+        A plan must stay on the road, and toward the main lane also keep the gap to the main-lane
+        vehicles behind the AV predicted by ``planner.prediction`` (:meth:`_admissible`). Under
         ``idm_follower`` those are drivers who react to the AV: when no plan is safe against them
         at constant speed (what a planner sees that is not given the AV's motion), the planner
         is asked again without them and its plan is judged against them as drivers.
@@ -238,8 +238,8 @@ class ProposedMethod(Method):
         for planner in (self.planner, self.slow_planner) if slow else (self.planner,):
             for obstacles in sets:
                 plan = self._plan_with(planner, snap, y_target_m, x_limit_m, obstacles)
-                if plan.ok and followers:
-                    plan = self._keeping_followers_gap(plan, followers)
+                if plan.ok:
+                    plan = self._admissible(plan, followers)
                 if plan.ok:
                     return plan
         assert plan is not None  # at least one planner and one obstacle set
@@ -370,27 +370,43 @@ class ProposedMethod(Method):
         x, y, v = tr.motion(t)
         return not bool(self._follower_conflicts(t - elapsed, x[:, None], y[:, None], v[:, None], followers)[0])
 
-    def _keeping_followers_gap(self, plan: Plan, followers: list[Neighbour]) -> Plan:
-        """The cheapest feasible candidate of ``plan`` (by U_total) that also keeps the gap to
-        ``followers`` predicted as drivers; ``plan`` not ok when none does."""
+    def _admissible(self, plan: Plan, followers: list[Neighbour]) -> Plan:
+        """The cheapest feasible candidate of ``plan`` (by U_total) that stays on the road and
+        keeps the gap to ``followers`` predicted as drivers; ``plan`` not ok when none does.
+
+        On the road: the path never leaves the two lanes by more than the spare width of a
+        lane, (lane width - vehicle width) / 2 (a quintic from a turned, curving state can
+        overshoot the target lane's centre; the planner does not check that)."""
         c, tr = plan.candidates, plan.trajectory
         assert tr is not None  # called with an ok plan
         idx = np.flatnonzero(c.feasible)
         idx = idx[np.argsort(c.U_total[idx], kind="stable")]
-        t = np.arange(0.0, float(c.t_end_s[idx].max()) + self._settle_s(followers, tr.v_end_mps) + self.dt, self.dt)
+        settle = self._settle_s(followers, tr.v_end_mps) if followers else 0.0
+        t = np.arange(0.0, float(c.t_end_s[idx].max()) + settle + self.dt, self.dt)
         T, x_end = c.t_end_s[idx], c.x_end_m[idx]
         a, b = c.yx_coeffs[c.m[idx]], c.xt_coeffs[idx]
         tc = np.minimum(t[:, None], T)
         xr = quintic.evaluate(b, tc)
         v = quintic.evaluate(b, tc, 1) * np.sqrt(1.0 + quintic.evaluate(a, xr, 1) ** 2)
         y = quintic.evaluate(a, np.minimum(xr, x_end))
-        after = t[:, None] > T
-        xr = np.where(after, x_end + tr.v_end_mps * (t[:, None] - T), xr)
-        v = np.where(after, tr.v_end_mps, v)
-        ok = np.flatnonzero(~self._follower_conflicts(t, c.x0_m + xr, y, v, followers))
-        if not ok.size:
+        road = self.sc.road
+        spare = 0.5 * (road.lane_width_m - self.sc.vehicle.width_m)
+        lo, hi = (
+            min(road.main_lane_y_m, road.ramp_lane_y_m) - spare,
+            max(road.main_lane_y_m, road.ramp_lane_y_m) + spare,
+        )
+        ok = ((y >= lo) & (y <= hi)).all(axis=0)
+        if followers and ok.any():
+            after = t[:, None] > T
+            xr = np.where(after, x_end + tr.v_end_mps * (t[:, None] - T), xr)
+            v = np.where(after, tr.v_end_mps, v)
+            ok &= ~self._follower_conflicts(t, c.x0_m + xr, y, v, followers)
+        first = np.flatnonzero(ok)
+        if not first.size:
             return dataclasses.replace(plan, ok=False, chosen=None, trajectory=None)
-        k = int(idx[ok[0]])
+        k = int(idx[first[0]])
+        if k == plan.chosen:
+            return plan
         chosen = dataclasses.replace(
             tr, a=c.yx_coeffs[c.m[k]], b=c.xt_coeffs[k], x_end_m=float(c.x_end_m[k]), t_end_s=float(c.t_end_s[k])
         )

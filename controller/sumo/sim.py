@@ -217,9 +217,9 @@ class Sim:
     def clear_unsafe(self, *, lane: Lane, x_m: float, speed_mps: float, vtype: str = HUMAN_TYPE) -> list[str]:
         """Remove background vehicles on ``lane`` that leave a vehicle of ``vtype`` placed at
         ``x_m`` with ``speed_mps`` less than SUMO's secure gap, ahead (a slow leader) or
-        behind (a fast follower): SUMO refuses such an insertion. The gaps are taken one step
-        ahead, where SUMO checks them (it inserts after the vehicles of that step have moved).
-        Returns their ids."""
+        behind (a fast follower): SUMO refuses such an insertion. A follower is taken where it
+        will be after the step's moves, when SUMO checks the insertion (a leader where it is:
+        the smaller gap). Returns their ids."""
         k, t = self.k.vehicle, self.k.vehicletype
         length = self.sc.vehicle.length_m
 
@@ -232,15 +232,13 @@ class Sim:
         for vid in k.getIDList():
             if self._lane_of.get(k.getLaneID(vid)) != lane:
                 continue
-            # SUMO inserts after the step's moves: judge the gap where the other will be then
             x, v = float(k.getPosition(vid)[0]), float(k.getSpeed(vid))
-            x += v * self.sc.run.step_s
             if x > x_m:  # a leader: our gap to its rear
                 need = secure_gap_m(speed_mps, tau, decel, v, float(k.getDecel(vid))) + min_gap
                 unsafe = x - float(k.getLength(vid)) - x_m < need
-            else:  # a follower: its gap to our rear
+            else:  # a follower: its gap to our rear, where it will be after this step's moves
                 need = secure_gap_m(v, float(k.getTau(vid)), float(k.getDecel(vid)), speed_mps, decel)
-                unsafe = x_m - length - x < need + float(k.getMinGap(vid))
+                unsafe = x_m - length - (x + v * self.sc.run.step_s) < need + float(k.getMinGap(vid))
             if unsafe:
                 k.remove(vid)
                 removed.append(vid)
