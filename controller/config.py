@@ -121,6 +121,7 @@ class FollowerConfig:
     reaction_s: float = _f(1.0, 0.0, 10.0)  # from the AV entering its lane to its first reaction
     reacts_within_m: float = _f(1.75, 0.0, 10.0)  # lateral distance of the AV's centre that counts as "in its lane"
     max_decel_mps2: float = _f(2.0, 0.1, 15.0)  # the hardest braking the prediction allows it
+    emergency_decel_mps2: float = _f(4.5, 0.1, 15.0)  # braking harder than this on its own goes on, to a stop
     accel_mps2: float = _f(1.5, 0.1, 10.0)  # IDM a
     comfort_decel_mps2: float = _f(2.0, 0.1, 10.0)  # IDM b
     time_headway_s: float = _f(1.0, 0.1, 5.0)  # IDM T

@@ -18,10 +18,12 @@ the AV's candidate:
   the vehicle follows the AV's planned position by IDM, braking at most
   ``follower.max_decel_mps2``. This needs the AV's planned motion at the same times
   (``ego``); without it nobody has anything to react to and the model is constant
-  velocity. Leaders never react (the AV is not ahead of them). With or without ``ego``, a
-  vehicle braking harder than ``follower.comfort_decel_mps2`` on its own is predicted to
-  go on braking, to a stop (an emergency is not assumed to end; SUMO's dawdling, at most
-  sigma x accel = 1.3 m/s^2, is not braking). The margins of the model (a 1 s reaction where
+  velocity. Leaders never react (the AV is not ahead of them). A vehicle braking
+  harder than ``follower.emergency_decel_mps2`` on its own (SUMO's humans' normal limit,
+  4.5 m/s^2: beyond it an emergency) is predicted to go on braking, to a stop (an emergency
+  is not assumed to end), unless it is behind the AV at the start (for a follower the
+  cautious assumption is that it stops braking); without ``ego`` nobody is known to be
+  behind the AV, and every such vehicle goes on braking. The margins of the model (a 1 s reaction where
   SUMO's drivers react within a 0.1 s step; at most 2 m/s^2 of braking where they
   can brake 4.5 m/s^2) are stated in ``scenarios/paper.toml`` and
   ``docs/paper-mapping.md``.
@@ -114,7 +116,7 @@ def predict(
         return _idm_followers(st, t, ego, f)
     x0, y0, h, v0, a = st[:, :5].T.reshape((5, n) + (1,) * t.ndim)  # per obstacle, broadcast over time
     if model == "idm_follower":  # nobody to react to: constant velocity, hard braking goes on
-        a = np.where(a < -f.comfort_decel_mps2, a, 0.0)
+        a = np.where(a < -f.emergency_decel_mps2, a, 0.0)
     if model != "constant_velocity":
         # time until a braking vehicle stops (inf when it does not brake)
         t_stop = np.where(a < 0, -v0 / np.where(a < 0, a, -1.0), np.inf)
@@ -143,8 +145,10 @@ def _idm_followers(st: NDArray[np.float64], t: NDArray[np.float64], ego: EgoMoti
     n = st.shape[0]
     col = (n,) + (1,) * (ndim - 1)  # a neighbour's constants against one time row
     x0, y0, h, v0, a0 = (st[:, i].reshape(col) for i in range(5))
-    brake = np.where(a0 < -f.comfort_decel_mps2, a0, 0.0)  # its own hard braking goes on (to a stop)
     rear0 = x0 + ego.length_m  # the AV's rear is ahead of the neighbour's front when x_AV > this + s cos(h)
+    # its own emergency braking goes on, to a stop; not a follower's (behind the AV at the
+    # start): that it stops braking is the cautious assumption about a vehicle behind
+    brake = np.where((a0 < -f.emergency_decel_mps2) & (ex[0] - rear0 <= 0.0), a0, 0.0)
     cos_h, sin_h = np.cos(h), np.sin(h)
     inv_v2 = 1.0 / np.maximum(v0, 0.1) ** 2  # it wants the speed it has
     half_delta = 0.5 * f.delta

@@ -84,16 +84,20 @@ def _follower_oracle(x0: float, v0: float, t: np.ndarray, ego_x, ego_y, ego_v, *
 
 
 def test_idm_follower_without_the_av_is_constant_velocity_except_hard_braking():
-    obs = [_nb(50.0, 0.0, 0.0, 22.0, a=-1.2), _nb(30.0, -3.5, 0.0, 20.0, a=-3.0)]  # dawdling; braking
+    obs = [_nb(50.0, 0.0, 0.0, 22.0, a=-3.0), _nb(30.0, -3.5, 0.0, 20.0, a=-5.0)]  # following; emergency
     t = np.linspace(0, 8, 17)
     a = predict(obs, t, model="idm_follower")
-    np.testing.assert_array_equal(a.x_m[0], predict(obs[:1], t).x_m[0])  # dawdling is not braking
+    np.testing.assert_array_equal(a.x_m[0], predict(obs[:1], t).x_m[0])  # car following is not an emergency
     np.testing.assert_allclose(a.x_m[1], predict(obs[1:], t, model="constant_acceleration").x_m[0])
-    np.testing.assert_allclose(a.speed_mps[1][-1], 0.0)  # 20 m/s at 3 m/s^2: stopped after 6.7 s
+    np.testing.assert_allclose(a.speed_mps[1][-1], 0.0)  # 20 m/s at 5 m/s^2: stopped after 4 s
     # with the AV's motion as well: the braking leader goes on braking, a follower would too
     ego = EgoMotion(x_m=10.0 + 20.0 * t, y_m=np.zeros_like(t), speed_mps=np.full_like(t, 20.0), length_m=4.5)
-    b = predict([_nb(60.0, 0.0, 0.0, 22.0, a=-8.0)], t, model="idm_follower", ego=ego)
+    b = predict(
+        [_nb(60.0, 0.0, 0.0, 22.0, a=-8.0), _nb(0.0, -3.5, 0.0, 22.0, a=-8.0)], t, model="idm_follower", ego=ego
+    )
     assert b.speed_mps[0][-1] == 0.0 and b.x_m[0][-1] == pytest.approx(60.0 + 22.0**2 / 16.0, abs=0.6)
+    # ... but a follower's braking is not taken to go on (it may well stop braking)
+    np.testing.assert_allclose(b.speed_mps[1], 22.0)
 
 
 def test_a_follower_reacts_after_its_reaction_time_and_brakes_within_its_limit():
