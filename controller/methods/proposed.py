@@ -29,12 +29,12 @@ from typing import Any
 
 import numpy as np
 
-from controller.config import Scenario
+from controller.config import FollowerConfig, Scenario
 from controller.domain import bicycle
 from controller.domain.footprint import footprint
 from controller.domain.idm import idm_interaction_accel
 from controller.domain.prediction import EgoMotion, predict
-from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState
+from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState, body_centre
 from controller.methods.base import Method
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
@@ -344,14 +344,21 @@ class ProposedMethod(Method):
         return self.sc.planner.post_horizon_s + f.reaction_s + closing / f.max_decel_mps2
 
     def _follower_conflicts(
-        self, t: np.ndarray, x: np.ndarray, y: np.ndarray, v: np.ndarray, followers: list[Neighbour]
+        self,
+        t: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        v: np.ndarray,
+        followers: list[Neighbour],
+        driver: FollowerConfig | None = None,
     ) -> np.ndarray:
         """Per column of the AV's motion (x, y, v of shape (times, columns), ``t`` seconds from
         now): does it break the planner's gap rule with a follower predicted by
-        ``planner.prediction`` (as a driver reacting to that motion under ``idm_follower``)?"""
+        ``planner.prediction`` (as a driver reacting to that motion under ``idm_follower``;
+        ``driver``: another driver than ``planner.follower``)?"""
         p, veh = self.sc.planner, self.sc.vehicle
         ego = EgoMotion(x_m=x, y_m=y, speed_mps=v, length_m=veh.length_m)
-        pred = predict(followers, t, model=p.prediction, ego=ego, follower=p.follower)
+        pred = predict(followers, t, model=p.prediction, ego=ego, follower=driver or p.follower)
         width, length = pred.width_m[:, None, None], pred.length_m[:, None, None]
         overlap = np.abs(y - pred.y_m) < 0.5 * (veh.width_m + width) + p.lateral_margin_m
         av_ahead = x >= pred.x_m
@@ -530,10 +537,19 @@ class ProposedMethod(Method):
         return dataclasses.replace(moved, speed_mps=v, accel_mps2=(v - st.speed_mps) / self.dt)
 
     def _commit_step(self, snap: Snapshot) -> VehicleState:
-        """Along the plan's path y(x), braking for the nearest vehicle in the band it sweeps."""
+        """Along the plan's path y(x), braking for the nearest vehicle in the band it sweeps.
+
+        While the AV's centre is still on the ramp side of the lane line, a main-lane follower
+        that going on along the path would cut in front of (:meth:`_follower_conflicts`, the
+        AV at its speed along the path) makes it hold its lane instead (lane keeping, as after
+        an abort): the follower passes beside a body that is at most partly over the line."""
         assert self.state is not None and self.plan is not None, "commit follows a lane-change plan"
         tr = self.plan.trajectory
         assert tr is not None  # stored plans are ok, so they have one
+        if self._commit_cuts_in(snap, tr):
+            self.phase, self.plan = Phase.ABORT, None
+            self.log(snap.t_rel_s, "abort", "committed path would cut in front of a follower: lane keeping")
+            return self._keep_lane_step(snap)
         x, v_x = self._brake_along(self._band_leader(snap, to_y_m=self.sc.road.main_lane_y_m))
         xr = min(x - tr.x0_m, tr.x_end_m)
         y, slope = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1))
@@ -549,6 +565,28 @@ class ProposedMethod(Method):
             speed_mps=speed,
             accel_mps2=(speed - self.state.speed_mps) / self.dt,
         )
+
+    def _commit_cuts_in(self, snap: Snapshot, tr: QuinticTrajectory) -> bool:
+        """Whether going on along the committed path would break the gap rule with a follower
+        that reacts within a step and brakes at its normal limit (only while the AV's centre is
+        on the ramp side of the lane line)."""
+        st, road = self.state, self.sc.road
+        assert st is not None, "start() first"
+        line = 0.5 * (road.main_lane_y_m + road.ramp_lane_y_m)
+        _, cy = body_centre(st, length_m=self.sc.vehicle.length_m)
+        followers = self._main_followers(snap)
+        if not followers or (cy - line) * (road.main_lane_y_m - line) > 0.0:
+            return False
+        v = max(st.speed_mps * math.cos(st.heading_rad), 0.0)
+        t = np.arange(0.0, self._settle_s(followers, v) + self.dt, self.dt)
+        x = st.x_m + v * t
+        y = quintic.evaluate(tr.a, np.clip(x - tr.x0_m, 0.0, tr.x_end_m))
+        # committed is a degraded mode already: only a conflict even with a follower that reacts
+        # within a step and brakes as hard as it normally may (not the planning margins) holds it
+        f = self.sc.planner.follower
+        driver = dataclasses.replace(f, reaction_s=self.dt, max_decel_mps2=f.emergency_decel_mps2)
+        motion = (x[:, None], y[:, None], np.full((t.size, 1), v))
+        return bool(self._follower_conflicts(t, *motion, followers, driver)[0])
 
     def _plan_detail(self) -> str:
         assert self.plan is not None  # called after _try_plan stored an ok plan
