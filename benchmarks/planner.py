@@ -2,7 +2,8 @@
 
 Run: ``.venv/bin/python -m benchmarks.planner [--repeats N] [--loop-repeats N]``; with
 ``--sweep DIR`` it reports the first plans of a sweep's runs instead (:func:`first_plan_stats`:
-feasible share, chosen strictly inside the grid, reasons, mean speed, merges).
+feasible share, chosen strictly inside the grid, reasons, mean speed, merges; with ``--why``
+also :func:`first_plan_bound_stats`: where the loss would choose without the ramp-end bound).
 Scene: the AV mid-manoeuvre on the ramp (heading and steering non-zero, so the
 general boundary conditions are exercised) with three obstacles (FV on the main
 lane, RV and the ramp leader on the ramp), 50 risk samples, default weights.
@@ -82,6 +83,82 @@ def first_plan_stats(sweep_dir: str, method: str = "proposed") -> dict[str, floa
     return out
 
 
+def first_plan_bound_stats(sweep_dir: str, method: str = "proposed") -> dict[str, float]:
+    """Why the first plans choose where they do: each run's first plan is made again from the
+    AV's recorded state at that step with the chosen end speed and no obstacles (the risk term
+    barely moves the choice: 456 per obstacle far away, eq. 11), once with the ramp-end bound
+    and once without it. Reports the share of chosen candidates on m's last index (the bound),
+    the share whose choice without the bound lies beyond it, the median end distance chosen
+    without the bound against the bound, and the median speed gain the lane change must make
+    (end speed minus start speed), with the shares the same replans would choose strictly
+    inside if the end speed were the start speed."""
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+
+    from controller.config import load_scenario
+    from controller.run import rundir
+    from controller.sumo.road import road_for
+
+    root = Path(sweep_dir)
+    manifest = json.loads((root / "manifest.json").read_text())
+    sc = load_scenario(Path(manifest["scenario_file"]), manifest.get("overrides", []))
+    road = road_for(sc)
+    planner = ArrowClusterPlanner(sc.planner, sc.vehicle)
+    runs = pd.read_parquet(root / "runs.parquet")
+    runs = runs[(runs["method"] == method) & (runs["status"] == "ok")]
+    kw = dict(
+        y_target_m=road.main_lane_y_m,
+        obstacles=[],
+        desired_speed_mps=sc.av.desired_speed_mps,
+        clear_y_m=road.lane_line_y_m + 0.5 * sc.vehicle.width_m,
+    )
+    bound_x = road.ramp_length_m - 0.5 * sc.vehicle.width_m  # as the method plans (ProposedMethod._try_plan)
+    rows = []
+    for run_id in runs["run_id"]:
+        d = root / "runs" / run_id
+        if not (d / rundir.CANDIDATES).is_file():
+            continue
+        c = pd.read_parquet(d / rundir.CANDIDATES)
+        events = pd.read_parquet(d / "events.parquet")
+        t_plan = float(events.loc[events["kind"] == "plan", "t_rel_s"].iloc[0])
+        steps = pd.read_parquet(d / "steps.parquet")
+        r = steps.loc[(steps["t_rel_s"] - t_plan).abs().idxmin()]
+        start = VehicleState(
+            x_m=r["av_x_m"],
+            y_m=r["av_y_m"],
+            heading_rad=r["av_heading_rad"],
+            speed_mps=r["av_speed_mps"],
+            accel_mps2=r["av_accel_mps2"],
+        )
+        chosen = c[c["chosen"].astype(bool)].iloc[0]
+        v_end = float(chosen["v_end_mps"])
+        free = planner.plan(start, x_limit_m=np.inf, v_end_mps=v_end, **kw)
+        same = planner.plan(start, x_limit_m=bound_x, v_end_mps=start.speed_mps, **kw)
+        M, N = int(c["m"].max()) + 1, int(c["n"].max()) + 1
+        fm, fn = (int(same.candidates.m[same.chosen]), int(same.candidates.n[same.chosen])) if same.ok else (-1, -1)
+        rows.append(
+            {
+                "last_m": int(chosen["m"]) == M - 1,
+                "far_m": float(c["x_end_m"].max()),
+                "free_x_e_m": float(free.candidates.x_end_m[free.chosen]) if free.ok else np.nan,
+                "gain_mps": v_end - start.speed_mps,
+                "same_inside": same.ok and 0 < fm < M - 1 and 0 < fn < N - 1,
+            }
+        )
+    df = pd.DataFrame(rows)
+    return {
+        "first_plans": float(len(df)),
+        "chosen_on_last_m_share": float(df["last_m"].mean()),
+        "free_choice_beyond_bound_share": float((df["free_x_e_m"] > df["far_m"] + 1e-6).mean()),
+        "free_x_e_median_m": float(df["free_x_e_m"].median()),
+        "bound_x_e_median_m": float(df["far_m"].median()),
+        "speed_gain_median_mps": float(df["gain_mps"].median()),
+        "inside_share_if_end_speed_is_start_speed": float(df["same_inside"].mean()),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=2000, help="timed plans per size (vectorised)")
@@ -89,10 +166,12 @@ def main() -> None:
     ap.add_argument(
         "--sweep", metavar="DIR", help="instead of timing: the first plans of a sweep's runs (first_plan_stats)"
     )
+    ap.add_argument("--why", action="store_true", help="with --sweep: where the choice lies (first_plan_bound_stats)")
     args = ap.parse_args()
     if args.sweep:
-        for key, value in first_plan_stats(args.sweep).items():
-            print(f"{key:>26}: {value:.4g}")
+        stats = first_plan_stats(args.sweep) | (first_plan_bound_stats(args.sweep) if args.why else {})
+        for key, value in stats.items():
+            print(f"{key:>40}: {value:.4g}")
         return
     vehicle = VehicleConfig()
     start, _, kwargs = scene()

@@ -192,8 +192,14 @@ def plan_reference(
     t_now_s: float = 0.0,
     v_end_mps: float | None = None,
     clear_y_m: float | None = None,
+    samples: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Plan:
-    """Same contract as :meth:`controller.planning.arrow_cluster.ArrowClusterPlanner.plan`."""
+    """Same contract as :meth:`controller.planning.arrow_cluster.ArrowClusterPlanner.plan`.
+
+    ``samples``: stage 1's (x_e (M,), T (M, N)) given rather than computed, so that the later
+    stages can be compared on the very candidates another planner sampled (the risk term of
+    a candidate passing an obstacle is ill-conditioned: a 1e-12 s difference in T moves it by
+    1e-9 relative)."""
     grid = ClusterGrid.from_config(planner)
     limits = Limits.from_config(vehicle)
     L, vd = vehicle.wheelbase_m, desired_speed_mps
@@ -206,7 +212,10 @@ def plan_reference(
     x_e_max = end_distance_limit(  # 1. sample
         grid, y_start=(y_s, yp_s, ypp_s), y_target_m=y_target_m, room_m=x_limit_m - start.x_m, clear_y_m=clear_y_m
     )
-    x_end, t_end = sample(planner, vehicle, grid, v0=v0, a0=a0, v_end=vc, x_e_max=x_e_max)
+    if samples is None:
+        x_end, t_end = sample(planner, vehicle, grid, v0=v0, a0=a0, v_end=vc, x_e_max=x_e_max)
+    else:
+        x_end, t_end = samples
     M, N = grid.shape
     cols: dict[str, list] = {c: [] for c in CandidateTable.COLUMNS}
     a_all, b_all = [], []

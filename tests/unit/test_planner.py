@@ -314,13 +314,25 @@ def test_candidates_end_within_the_x_limit_and_none_when_nothing_fits():
     assert none.reasons["x_limit"] == c.m.size
 
 
-def test_an_end_exactly_at_the_x_limit_is_allowed():
+def test_the_end_distances_stop_at_the_x_limit_and_none_is_spent_beyond_it():
+    """The ramp-end bound of the sampling: with a lane end closer than the band's own far edge
+    (155 m here), the end distances are the bin centres of [near, x_limit], so the far edge is
+    the limit itself, up to rounding, and no candidate fails on it; just inside the limit
+    (1e-6 m less) the edge moves with it."""
     planner = ArrowClusterPlanner(SMALL, VEH)
-    start = dataclasses.replace(RAMP_START, x_m=64.0)  # 64 + 100 - 64 is exactly 100
-    at = planner.plan(start, **_kwargs(x_limit_m=start.x_m + SMALL.d_max_m)).candidates
-    assert at.x_end_m.max() == SMALL.d_max_m and not (at.reason == REASONS.index("x_limit")).any()
-    short = planner.plan(start, **_kwargs(x_limit_m=start.x_m + SMALL.d_max_m - 1e-6)).candidates
-    assert np.array_equal(short.reason == REASONS.index("x_limit"), short.x_end_m == SMALL.d_max_m)
+    M, N = SMALL.num_d, SMALL.num_t
+
+    def far_edge(room: float) -> tuple[float, np.ndarray]:
+        c = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + room)).candidates
+        x = c.x_end_m[::N]
+        return x[-1] + (x[-1] - x[0]) / (2 * (M - 1)), c.reason  # the last centre plus half a bin
+
+    free, _ = far_edge(math.inf)
+    assert free > 150.0
+    for room in (70.0, 100.0, 120.0, 120.0 - 1e-6):
+        edge, reason = far_edge(room)
+        assert edge == pytest.approx(room, rel=1e-12, abs=1e-9)
+        assert not (reason == REASONS.index("x_limit")).any()
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
@@ -535,11 +547,18 @@ def test_vectorised_matches_reference_loop(scene, dtype, variant):
     if variant == "short_cluster":  # as the proposed method plans it (v_end: the start speed + the band)
         kw.update(v_end_mps=start.speed_mps + cfg.v_end_band_mps)
     vec = ArrowClusterPlanner(cfg, VEH, sample_dtype=dtype).plan(start, **kw)
-    ref = plan_reference(cfg, VEH, start, **kw)
-    np.testing.assert_array_equal(vec.candidates.reason, ref.candidates.reason)
+    vc = vec.candidates
+    # stage 1 (sampling) on its own; the later stages on the candidates the planner sampled, so
+    # that rounding in the band arithmetic is not amplified by a near-zero risk distance
+    sampled = plan_reference(cfg, VEH, start, **kw).candidates
+    for name in ("x_end_m", "t_end_s"):
+        np.testing.assert_allclose(getattr(vc, name), getattr(sampled, name), rtol=1e-9, atol=1e-12, err_msg=name)
+    M, N = vc.shape
+    ref = plan_reference(cfg, VEH, start, **kw, samples=(vc.x_end_m[::N].copy(), vc.t_end_s.reshape(M, N).copy()))
+    np.testing.assert_array_equal(vc.reason, ref.candidates.reason)
     assert vec.reasons == ref.reasons
     assert vec.chosen == ref.chosen and vec.ok == ref.ok
-    vc, rc = vec.candidates, ref.candidates
+    rc = ref.candidates
     for name in ("x_end_m", "t_end_s", "v_end_mps", "U_yx", "U_xt", *vc.INTEGRALS):
         scale = np.abs(getattr(rc, name)).max()
         np.testing.assert_allclose(getattr(vc, name), getattr(rc, name), rtol=1e-9, atol=1e-11 * scale, err_msg=name)
