@@ -105,15 +105,30 @@ def followers_of_run(fcd: pd.DataFrame, tripinfo: pd.DataFrame, step_s: float) -
     }
 
 
+MIN_CHORD_M = 1e-3  # a step shorter than this has no direction: no curvature there
+
+
 def comfort_of_run(steps: pd.DataFrame, step_s: float, road_end_x_m: float) -> dict[str, float]:
-    """Peak |jerk| of the AV's acceleration and peak |d^2y/dt^2|, the road-end step left out;
-    no lateral value for a run that jumped lanes."""
+    """Peak |jerk| of the AV's acceleration and peak v^2 kappa of the driven path (kappa of the
+    circle through three consecutive positions: 1/R = sin(angle at the middle one) * 2 / the
+    chord from the first to the last, v their mean speed), the road-end step left out; no
+    lateral value for a run that jumped lanes."""
     st = steps[steps["av_x_m"] < road_end_x_m - ROAD_END_MARGIN_M].sort_values("t_rel_s")
     a, y = st["av_accel_mps2"].to_numpy(float), st["av_y_m"].to_numpy(float)
+    x = st["av_x_m"].to_numpy(float)
     jerk = max(abs(a[i + 1] - a[i]) / step_s for i in range(len(a) - 1))
     jumped = any(abs(y[i + 1] - y[i]) > LATERAL_JUMP_M for i in range(len(y) - 1))
-    lat = max(abs(y[i + 2] - 2 * y[i + 1] + y[i]) / step_s**2 for i in range(len(y) - 2))
-    return {"jerk": jerk, "lat": math.nan if jumped else lat}
+    lats = []
+    for i in range(len(y) - 2):
+        (x0, y0), (x1, y1), (x2, y2) = (x[i], y[i]), (x[i + 1], y[i + 1]), (x[i + 2], y[i + 2])
+        first, second = math.dist((x0, y0), (x1, y1)), math.dist((x1, y1), (x2, y2))
+        if first <= MIN_CHORD_M or second <= MIN_CHORD_M:
+            continue
+        turn = math.atan2(y2 - y1, x2 - x1) - math.atan2(y1 - y0, x1 - x0)  # the heading change at the middle
+        kappa = 2.0 * abs(math.sin(turn)) / math.dist((x0, y0), (x2, y2))
+        speed = 0.5 * (first + second) / step_s
+        lats.append(speed * speed * kappa)
+    return {"jerk": jerk, "lat": math.nan if jumped or not lats else max(lats)}
 
 
 def lane_change_ttc_of_run(steps: pd.DataFrame, start_s: float, end_s: float) -> dict[str, float]:

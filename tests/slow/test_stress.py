@@ -104,9 +104,10 @@ def test_slice_each_perturbation_happened(slice_root, slice_runs):
         if h["rv_close_gap"]:
             assert r["rv_close_s"] == (0.0 if h["rv_trigger"] == "start" else r["lane_change_start_s"]), name
             assert any(line.startswith("rv closes") for line in hostile), name
-            if h["rv_trigger"] == "start":  # nothing ahead of it but the AV, 30 m on
-                v0, v1 = _speed_after(steps, "rv_speed_mps", 0.0, 1.0)
-                assert v1 - v0 > 2.0, name
+            if h["rv_trigger"] == "start":  # nothing ahead of it but the AV, 30 m on: at its rate at first
+                # (over 0.5 s: later it may be held by the AV, which slows for a gap behind the FV)
+                v0, v1 = _speed_after(steps, "rv_speed_mps", 0.0, 0.5)
+                assert v1 - v0 == pytest.approx(0.5 * h["rv_accel_mps2"], abs=0.2), name
         else:
             assert pd.isna(r["rv_close_s"]), name
         assert h["main_platoon"] == any("replaced by a platoon" in line for line in hostile), name
