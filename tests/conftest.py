@@ -8,10 +8,12 @@ starts SUMO through libsumo or traci); everything under ``tests/slow`` is marked
 from __future__ import annotations
 
 import hashlib
+import os
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from controller.config import Scenario, load_scenario
 from controller.domain.road import RoadGeometry
@@ -21,6 +23,12 @@ TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
 SUMO_DIRS = (TESTS / "sumo", TESTS / "slow")
 SLOW_DIR = TESTS / "slow"
+
+# `make test` is reproducible: hypothesis draws the same examples every run (a failure it found once is
+# kept in .hypothesis/ and replayed); HYPOTHESIS_PROFILE=explore draws new ones, to hunt for more.
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

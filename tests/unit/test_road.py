@@ -101,6 +101,7 @@ def _edit(tmp_path: Path, old: str, new: str) -> Path:
         ('shape="0.00,0.00 180.00,0.00"', 'shape="10.00,0.00 180.00,0.00"', "must start at x = 0"),
         ('shape="180.00,0.00 250.00,0.00"', 'shape="190.00,0.00 250.00,0.00"', "without gaps"),
         ('<connection from="E0" to="E1" fromLane="1" toLane="0" dir="s" state="M"/>', "", "does not continue"),
+        ('shape="0.00,-3.50 180.00,-3.50"', 'shape="-1.00,1e308 0.00,1e308"', "beyond +-1e+09 m"),  # the fuzzer's
     ],
 )
 def test_nets_it_cannot_represent_are_refused_naming_the_net_and_why(tmp_path, old, new, fragment):
