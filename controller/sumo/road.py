@@ -28,6 +28,7 @@ from controller.errors import InputError
 
 BESIDE_TOL_M = 0.05  # a ramp piece is beside the main lane when its offset varies by less
 GAP_TOL_M = 0.1  # consecutive lanes of the main lane meet within this (netconvert writes 2 decimals)
+MAX_COORD_M = 1e9  # no road is this large; beyond it float rounding swamps the tolerances
 CHECK_TOL_M = 1e-3  # a scenario value within this of the net's agrees with it
 MAX_CHAIN = 1000  # lanes followed at most (a loop in the net)
 
@@ -215,10 +216,11 @@ def _shape(lane: Any) -> list[tuple[float, float]]:
     """The lane's centre line; a junction-internal lane may be a single point (netconvert
     writes one of length 0.1 m where a lane drops without a junction radius)."""
     pts = [(float(x), float(y)) for x, y, *_ in lane.getShape()]
-    finite = all(math.isfinite(v) and abs(v) < 1e9 for p in pts for v in p)
-    if _internal(lane) and finite and len(pts) >= 1:
+    if not all(math.isfinite(v) and abs(v) < MAX_COORD_M for p in pts for v in p):
+        raise _Refused(f"lane {lane.getID()} has a shape point beyond +-{MAX_COORD_M:g} m")
+    if _internal(lane) and len(pts) >= 1:
         return pts if len(pts) >= 2 else pts * 2
-    if len(pts) < 2 or not finite or all(p == pts[0] for p in pts):
+    if len(pts) < 2 or all(p == pts[0] for p in pts):
         raise _Refused(f"lane {lane.getID()} has no usable centre line ({len(pts)} points)")
     return pts
 
