@@ -132,6 +132,13 @@ class Sim:
         self._length: dict[str, float] = {}
         self._width: dict[str, float] = {}
         # (lane, first edge) -> id of the route from that edge to the road end
+        # SUMO's distance along its lanes is the distance driven (up to lateral moves) only on
+        # straight lanes of their geometric length: elsewhere the AV's speed is handed to SUMO
+        self._hand_speed = any(
+            p.internal or p.shape is None or len(p.shape.points) > 2 or abs(p.length_m - p.shape.length_m) > 0.01
+            for lane in (road.ramp, road.main)
+            for p in lane.pieces
+        )
         self._routes = {(lane, edges[0]): rid for lane, (rid, edges) in route_ids(road).items()}
         self.time_s = 0.0
         self._process: SumoProcess | None = None  # traci: SUMO's own process
@@ -505,9 +512,12 @@ class Sim:
         in geometric length (a curve), where a junction-internal lane is longer than its shape
         (a lane drop through a junction) or when the move crosses lanes: the speed spike of a
         moveToXY vehicle (docs/sumo-notes.md). With setSpeed in the same step SUMO keeps the
-        given speed for the step, so FCD, SSM and the followers see the AV's real speed."""
+        given speed for the step, so FCD, SSM and the followers see the AV's real speed. On a
+        net of straight lanes without internal links (the paper's) SUMO's own speed is the
+        driven one but for lateral moves, and it is left to SUMO (the results stay as they were)."""
         x, y, heading = self.road.to_world(cmd.x_m, cmd.y_m, cmd.heading_rad)
-        self.k.vehicle.setSpeed(AV_ID, cmd.speed_mps)
+        if self._hand_speed:
+            self.k.vehicle.setSpeed(AV_ID, cmd.speed_mps)
         self.place(AV_ID, x, y, angle_deg=heading_to_sumo_angle(heading))
         self._pending_speed = (cmd.speed_mps, cmd.accel_mps2)
 

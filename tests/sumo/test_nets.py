@@ -31,7 +31,7 @@ def _av_rows(fcd: Path) -> list[tuple[float, ET.Element]]:
     return [(float(ts.get("time")), v) for ts in ET.parse(fcd).getroot() for v in ts if v.get("id") == "av"]
 
 
-def _check_run(out: Path, summary: dict) -> None:
+def _check_run(out: Path, summary: dict, *, speed_handed: bool = True) -> None:
     assert summary["merged"] is True
     assert summary["collisions"] == 0 and summary["av_caused_collisions"] == 0 and summary["project_collisions"] == 0
     assert not [c for c in ET.parse(out / "collisions.xml").getroot() if "av" in (c.get("collider"), c.get("victim"))]
@@ -46,6 +46,8 @@ def _check_run(out: Path, summary: dict) -> None:
     reported = {round(t + 0.1, 6): float(v.get("speed")) for t, v in rows}
     common = [t for t in steps.index if t in reported]
     assert len(common) >= len(steps) - 1
+    if not speed_handed:  # the paper's road: SUMO's own (derived, clamped) speed, as before (docs/sumo-notes.md)
+        return
     assert max(abs(reported[t] - steps[t]) for t in common) <= 1e-4  # FCD's 4 decimals
 
 
@@ -53,7 +55,7 @@ def _check_run(out: Path, summary: dict) -> None:
 def test_the_proposed_method_merges_on_each_shipped_net(root, tmp_path, name):
     out = tmp_path / name
     summary = _run(root / "scenarios" / "nets" / f"{name}.toml", out, -5.0, 1, "--set", "run.warmup_s=15.0")
-    _check_run(out, summary)
+    _check_run(out, summary, speed_handed=name != "lane_drop")  # straight, no internal links
     steps = pd.read_parquet(out / "steps.parquet")
     assert steps["av_lane"].iloc[-1] == 1  # the main lane, by the SUMO lane it is on
 
