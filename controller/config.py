@@ -205,6 +205,40 @@ class HostileConfig:
 
 
 @dataclass(frozen=True)
+class TrackingConfig:
+    """How the AV executes its method's command (controller/run/vehicle.py, docs/paper-mapping.md, eq. 1).
+
+    ``perfect``: placed exactly where the command says (the paper's setting). ``stanley``: the
+    command is the reference of a Stanley steering and along-track speed law
+    (controller/domain/tracking.py) driving the kinematic bicycle model with the vehicle's
+    steering, steering-rate and acceleration limits.
+    """
+
+    mode: str = _f("perfect", choices=("perfect", "stanley"))
+    k_lat_1ps: float = _f(2.0, 0.0, 100.0)  # Stanley gain on the lateral error
+    k_heading: float = _f(1.0, 0.0, 100.0)  # on the heading error
+    soft_speed_mps: float = _f(1.0, 0.01, 100.0)  # keeps the lateral term finite at standstill
+    k_position_1ps: float = _f(0.5, 0.0, 100.0)  # on the along-track error (1 / its time constant)
+    max_steer_rate_radps: float = _f(0.5, 0.01, 10.0)  # at the road wheels; the angle limit is vehicle.max_steer_rad
+    replan_lateral_m: float = _f(
+        0.15, 0.01, 10.0
+    )  # the proposed method replans from the measured state this far off its plan
+    replan_speed_mps: float = _f(0.5, 0.01, 50.0)  # ... or this far off the plan's speed
+
+
+@dataclass(frozen=True)
+class DisturbanceConfig:
+    """One disturbance of the AV itself (controller/run/perturbations/disturbance.py); off by default."""
+
+    kind: str = _f("none", choices=("none", "lateral_push", "speed_error", "dropout"))
+    trigger: str = _f("lane_change", choices=("lane_change", "time"))  # at the lane-change start or at at_s
+    at_s: float = _f(0.0, 0.0, 3600.0)  # with trigger = "time": this long after the AV's start
+    lateral_push_m: float = _f(0.3, -5.0, 5.0)  # the AV ends the step this far left of its heading (negative: right)
+    speed_error_mps: float = _f(1.0, -20.0, 20.0)  # ... or this much faster (negative: slower)
+    dropout_steps: int = _f(1, 1, 100)  # ... or this many steps' actuation is lost (steering and acceleration held)
+
+
+@dataclass(frozen=True)
 class SafetyConfig:
     """How the project attributes a collision (controller/run/contacts.py, docs/safety.md)."""
 
@@ -236,6 +270,8 @@ class Scenario:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     apf: APFConfig = field(default_factory=APFConfig)
     hostile: HostileConfig = field(default_factory=HostileConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     base_dir: str = "."  # directory of the scenario file; relative paths resolve against it

@@ -95,8 +95,10 @@ class Command:
     """What a method asks the AV to do during the next step.
 
     For externally driven methods the loop moves the AV to (x_m, y_m) with
-    ``heading_rad`` and reports ``speed_mps``/``accel_mps2`` to SUMO. A method that
-    lets SUMO drive (``sumo``) returns ``None`` instead of a Command.
+    ``heading_rad`` and reports ``speed_mps``/``accel_mps2`` to SUMO, or, with
+    ``tracking.mode = "stanley"``, uses the command as the reference a tracking controller
+    follows (``controller/run/vehicle.py``). A method that lets SUMO drive (``sumo``)
+    returns ``None`` instead of a Command.
     """
 
     x_m: float
@@ -105,3 +107,10 @@ class Command:
     speed_mps: float
     accel_mps2: float
     phase: Phase
+    steer_rad: float = 0.0  # the steering that drives the reference there (a tracker's feed-forward)
+    # the reference at the start of the step, when it is not the previous command's end (a new plan)
+    reference_now: VehicleState | None = None
+
+    def target(self) -> VehicleState:
+        """The commanded state at the end of the step."""
+        return VehicleState(self.x_m, self.y_m, self.heading_rad, self.speed_mps, self.accel_mps2, self.steer_rad)

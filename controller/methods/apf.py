@@ -59,6 +59,7 @@ class APFMethod(Method):
 
     def act(self, snap: Snapshot) -> Command:
         assert self.state is not None
+        self.state = snap.av  # the measured state
         p, v, road, st = self.sc.apf, self.sc.vehicle, self.road, self.state
         fx, fy = self.forces(snap)
         accel = fx
@@ -90,7 +91,7 @@ class APFMethod(Method):
             nxt = VehicleState(nxt.x_m, road.main_lane_y_m, 0.0, nxt.speed_mps, nxt.accel_mps2, 0.0)
         self.state = nxt
         self._update_phase(snap.t_rel_s, nxt)
-        return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, self.phase)
+        return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, self.phase, nxt.steer_rad)
 
     def _update_phase(self, t_rel_s: float, st: VehicleState) -> None:
         road, done = self.road, self.sc.planner.lateral_done_m

@@ -4,10 +4,12 @@ Phases:
 - ``ramp``: IDM behind the ramp-lane leader (speed capped to stop before the ramp
   end), C_AV and C_vir accumulate; once the rule fires, a plan is sought every step
   and, until one is safe, the AV falls in behind a main-lane vehicle that blocks it.
-- ``lane_change``: the chosen quintic is tracked exactly (moveToXY). Every
+- ``lane_change``: the chosen quintic is the reference the AV follows (exactly, or
+  through the tracking layer, controller/run/vehicle.py). Every
   ``planner.replan_period_s`` the rest of the plan is checked against fresh
-  predictions; when it became unsafe a new plan is made from the current state,
-  and when none is safe the manoeuvre is aborted.
+  predictions; when it became unsafe, or the measured state is off the plan by more
+  than ``tracking.replan_*``, a new plan is made from the measured state, and when
+  none is safe the manoeuvre is aborted.
 - ``abort``: a quintic back to the ramp-lane centre (or lane keeping when none is
   safe and the body is still within the ramp lane); a main-lane plan is tried every
   step and taken as soon as one is safe.
@@ -28,6 +30,7 @@ from controller.config import Scenario
 from controller.domain.footprint import footprint
 from controller.domain.road import RoadGeometry
 from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState
+from controller.domain.tracking import tracking_error
 from controller.methods.base import Method
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
@@ -69,7 +72,9 @@ class ProposedMethod(Method):
     # -- phases ---------------------------------------------------------------------
     def act(self, snap: Snapshot) -> Command:
         assert self.state is not None, "start() first"
+        self.state = snap.av  # the measured state: every plan and step starts from it
         t = snap.t_rel_s
+        now: VehicleState | None = None  # the plan's state now, when the step follows a plan
         if self.phase in (Phase.RAMP, Phase.ABORT):
             self.unsat.update(self.state.speed_mps, self.virtual_main_speed(snap))
             if self.decision_time_s is None and self.unsat.should_change(
@@ -84,9 +89,10 @@ class ProposedMethod(Method):
                 self._check_back(snap)
         elif self.phase == Phase.LANE_CHANGE:
             self._steps_since_check += 1
-            if self._steps_since_check >= self._replan_every:
+            off = self._off_plan(snap)
+            if off or self._steps_since_check >= self._replan_every:
                 self._steps_since_check = 0
-                self._check_plan(snap)
+                self._check_plan(snap, off_plan=off)
         elif self.phase == Phase.COMMIT and self._try_plan(snap, self.road.main_lane_y_m):
             self.phase = Phase.LANE_CHANGE
             self.log(t, "plan", self._plan_detail())
@@ -95,6 +101,7 @@ class ProposedMethod(Method):
             t_next = t + self.dt - self.plan_t0_s
             assert self.plan.trajectory is not None  # stored plans are ok, so they have one
             nxt = self.plan.trajectory.sample(t_next)
+            now = self.plan.trajectory.sample(t - self.plan_t0_s)
             if t_next >= self.plan.trajectory.t_end_s - 1e-9:  # the quintic is done
                 if self.phase == Phase.LANE_CHANGE:
                     self.phase = Phase.MAIN
@@ -127,7 +134,19 @@ class ProposedMethod(Method):
             )
         self.state = nxt
         phase = Phase.STOP if self.phase == Phase.RAMP and nxt.speed_mps < 0.1 else self.phase
-        return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase)
+        return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase, nxt.steer_rad, now)
+
+    def _off_plan(self, snap: Snapshot) -> str:
+        """Why the measured state is no longer on the plan (``tracking.replan_*``), or "": a
+        tracking error this large is replanned from where the AV is."""
+        assert self.plan is not None and self.plan.trajectory is not None  # following a stored plan
+        ref = self.plan.trajectory.sample(snap.t_rel_s - self.plan_t0_s)
+        lateral = tracking_error(snap.av, ref).lateral_m
+        dv = snap.av.speed_mps - ref.speed_mps
+        tr = self.sc.tracking
+        if abs(lateral) > tr.replan_lateral_m or abs(dv) > tr.replan_speed_mps:
+            return f"off the plan by {lateral:+.3f} m, {dv:+.3f} m/s"
+        return ""
 
     def _gap_leader(self, snap: Snapshot) -> Neighbour | None:
         """After the decision, while no plan is safe: the main-lane vehicle alongside or
@@ -191,23 +210,25 @@ class ProposedMethod(Method):
             self.first_plan = plan
         return True
 
-    def _check_plan(self, snap: Snapshot) -> None:
-        """Keep the plan while its remainder is safe; otherwise replan or abort."""
+    def _check_plan(self, snap: Snapshot, *, off_plan: str = "") -> None:
+        """Keep the plan while its remainder is safe and the AV on it; otherwise replan or abort."""
         assert self.plan is not None
         assert self.plan.trajectory is not None  # stored plans are ok, so they have one
         elapsed = snap.t_rel_s - self.plan_t0_s
-        if self.planner.is_safe(self.plan.trajectory, t_from_s=elapsed, obstacles=snap.neighbours):
+        if not off_plan and self.planner.is_safe(self.plan.trajectory, t_from_s=elapsed, obstacles=snap.neighbours):
             return
         # a follower closing in on the lane the AV is leaving: braking or turning back would
         # only bring the two closer, so such a conflict alone keeps the plan (docs/safety.md)
         ahead_of_it = [n for n in snap.neighbours if not self._origin_follower(n)]
-        if len(ahead_of_it) < len(snap.neighbours) and self.planner.is_safe(
-            self.plan.trajectory, t_from_s=elapsed, obstacles=ahead_of_it
+        if (
+            not off_plan
+            and len(ahead_of_it) < len(snap.neighbours)
+            and self.planner.is_safe(self.plan.trajectory, t_from_s=elapsed, obstacles=ahead_of_it)
         ):
             return
         t = snap.t_rel_s
         if self._try_plan(snap, self.road.main_lane_y_m):
-            self.log(t, "replan", self._plan_detail())
+            self.log(t, "replan", f"{off_plan}: {self._plan_detail()}" if off_plan else self._plan_detail())
             return
         back = self._back_plan(snap)
         if not back.ok and not self._within_ramp_lane():

@@ -6,6 +6,7 @@ through :func:`controller.run.rundir.produce`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -32,6 +33,7 @@ from controller.run.placement import place_vehicles
 from controller.run.spec import RunSpec, validate_spec
 from controller.run.steplog import RunLog
 from controller.run.summary import RunSummary, SumoCollision, Timing, summarise
+from controller.run.vehicle import NO_DISTURBANCE, AvVehicle, StepRecord
 from controller.sumo.demand import write_routes
 from controller.sumo.sim import Sim, SimOutputs
 
@@ -75,6 +77,7 @@ def step_row(snap: Snapshot, method: Method, cmd_speed: float, overlap_ids: list
     row["ttc_main_behind_s"] = min((in_range[n.vid] for n in main if n.state.x_m <= av.x_m), default=math.inf)
     row["n_neighbours"] = len(snap.neighbours)
     row["overlap_ids"] = ",".join(overlap_ids)
+    row.update(StepRecord().columns())  # filled once the step's command is executed
     return row
 
 
@@ -117,17 +120,19 @@ def step_loop(
     rec: Recording,
     on_step: OnStep | None,
 ) -> None:
-    """Every step: read, record, perturb, act, move, step; until the road end, the time
-    limit or the AV leaving."""
+    """Every step: read, record, perturb, act, execute (controller/run/vehicle.py), move, step;
+    until the road end, the time limit or the AV leaving."""
     judge = ContactJudge(
         length_m=sc.vehicle.length_m, width_m=sc.vehicle.width_m, cut_in_window_s=sc.safety.cut_in_window_s
     )
+    vehicle = AvVehicle(sc)
     rv_held = True
     cmd_speed = math.nan if method.sumo_drives else sc.av.start_speed_mps
     while (snap := read_snapshot(sim, t0, sc)) is not None:
         hits, new_contacts = judge.update(snap.t_rel_s, snap.av, snap.neighbours)
         rec.contacts.extend(new_contacts)
-        rec.log.append(step_row(snap, method, cmd_speed, hits))
+        row = step_row(snap, method, cmd_speed, hits)
+        rec.log.append(row)
         for p in perturbations:
             for detail in p.update(sim, snap):
                 method.log(snap.t_rel_s, "hostile", detail)
@@ -143,7 +148,14 @@ def step_loop(
         if snap.t_rel_s >= sc.run.max_duration_s - 1e-9:
             return
         c0 = time.perf_counter_ns()
-        cmd = method.act(snap)
+        measured = vehicle.measured(snap.av)  # what SUMO reports, plus the steering held
+        cmd = method.act(dataclasses.replace(snap, av=measured))
+        if cmd is not None:
+            disturbance = NO_DISTURBANCE
+            for p in perturbations:
+                disturbance = disturbance.combine(p.disturbance(snap))
+            cmd, record = vehicle.execute(measured, cmd, disturbance)
+            row.update(record.columns())
         rec.controller_ns.append(time.perf_counter_ns() - c0)
         s0 = time.perf_counter_ns()
         if cmd is not None:

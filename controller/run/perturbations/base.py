@@ -1,8 +1,9 @@
 """What a perturbation of the traffic implements, and how the loop finds them.
 
 A perturbation changes the traffic around the AV (a braking FV, a tailgating RV, a
-main-lane platoon). The loop calls each enabled one at four points of a run and knows
-none by name; each declares the scalar fields it adds to ``summary.json``.
+main-lane platoon) or the AV's own motion (a push, a speed error, a lost actuation). The
+loop calls each enabled one at five points of a run and knows none by name; each
+declares the scalar fields it adds to ``summary.json``.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import ClassVar
 from controller.config import Scenario
 from controller.domain.road import RoadGeometry
 from controller.domain.state import Snapshot
+from controller.run.vehicle import NO_DISTURBANCE, Disturbance
 from controller.sumo.sim import Sim
 
 
@@ -47,6 +49,11 @@ class Perturbation:
     def update(self, sim: Sim, snap: Snapshot) -> list[str]:
         """Every step, with the fresh snapshot; returns lines for the event log."""
         return []
+
+    def disturbance(self, snap: Snapshot) -> Disturbance:
+        """Every step the AV is driven, after the method's command: what this does to the AV's
+        motion over the step (controller/run/vehicle.py)."""
+        return NO_DISTURBANCE
 
     def summary(self) -> dict[str, float]:
         return dict(self.summary_fields)
