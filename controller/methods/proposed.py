@@ -145,7 +145,7 @@ class ProposedMethod(Method):
         dv = snap.av.speed_mps - ref.speed_mps
         tr = self.sc.tracking
         if abs(lateral) > tr.replan_lateral_m or abs(dv) > tr.replan_speed_mps:
-            return f"off the plan by {lateral:+.3f} m, {dv:+.3f} m/s"
+            return f"off the plan by {lateral:+.3f} m, {dv:+.3f} m/s: "
         return ""
 
     def _gap_leader(self, snap: Snapshot) -> Neighbour | None:
@@ -228,17 +228,19 @@ class ProposedMethod(Method):
             return
         t = snap.t_rel_s
         if self._try_plan(snap, self.road.main_lane_y_m):
-            self.log(t, "replan", f"{off_plan}: {self._plan_detail()}" if off_plan else self._plan_detail())
+            self.log(t, "replan", off_plan + self._plan_detail())
             return
         back = self._back_plan(snap)
         if not back.ok and not self._within_ramp_lane():
             self.phase = Phase.COMMIT  # half in the main lane: stopping there or turning back is worse
-            self.log(t, "commit", "no safe plan, body in the main lane: keep the path, brake for what is ahead")
+            self.log(
+                t, "commit", f"{off_plan}no safe plan, body in the main lane: keep the path, brake for what is ahead"
+            )
             return
         self.phase = Phase.ABORT
         self.plan = back if back.ok else None
         self.plan_t0_s = t
-        self.log(t, "abort", "back to the ramp lane" if back.ok else "no safe way back: lane keeping")
+        self.log(t, "abort", off_plan + ("back to the ramp lane" if back.ok else "no safe way back: lane keeping"))
 
     def _back_plan(self, snap: Snapshot) -> Plan:
         """A way back to the ramp-lane centre. Back there the AV must still be able to stop

@@ -105,6 +105,16 @@ class RunSummary:
     min_ttc_lane_change_partner: str
     min_ttc_main_ahead_lane_change_s: float
     min_ttc_main_behind_lane_change_s: float
+    # the tracking layer (controller/run/vehicle.py): how the commands were executed, and the
+    # largest |error| of the measured state against the reference, |steering| executed, its
+    # |rate|, and the acceleration and deceleration (NaN: the AV never got a command)
+    tracking: str  # tracking.mode
+    max_lateral_error_m: float
+    max_heading_error_rad: float
+    max_steer_rad: float
+    max_steer_rate_radps: float
+    max_accel_mps2: float  # of av_accel_mps2 (SUMO's report), over the whole run
+    max_decel_mps2: float  # ... its largest negative value, as a positive number
     timing: Timing
 
     def to_dict(self, perturbations: dict[str, float]) -> dict[str, Any]:
@@ -133,6 +143,13 @@ def _min_finite(values: pd.Series) -> float:
     v = values.to_numpy(dtype=float)
     v = v[~np.isnan(v)]
     return float(v.min()) if v.size else math.inf
+
+
+def _max_abs(values: pd.Series) -> float:
+    """Largest |value| ignoring NaN; NaN when there is none."""
+    v = np.abs(values.to_numpy(dtype=float))
+    v = v[~np.isnan(v)]
+    return float(v.max()) if v.size else math.nan
 
 
 def ramp_overrun_m(road: RoadGeometry, veh: VehicleConfig, steps: pd.DataFrame) -> float:
@@ -248,5 +265,12 @@ def summarise(
         min_ttc_lane_change_partner=str(steps.at[i_lc, "ttc_min_id"]) if i_lc is not None else "",
         min_ttc_main_ahead_lane_change_s=over_manoeuvre("ttc_main_ahead_s"),
         min_ttc_main_behind_lane_change_s=over_manoeuvre("ttc_main_behind_s"),
+        tracking=sc.tracking.mode,
+        max_lateral_error_m=_max_abs(steps["track_lat_err_m"]),
+        max_heading_error_rad=_max_abs(steps["track_heading_err_rad"]),
+        max_steer_rad=_max_abs(steps["av_steer_rad"]),
+        max_steer_rate_radps=_max_abs(steps["av_steer_rate_radps"]),
+        max_accel_mps2=float(steps["av_accel_mps2"].max()),
+        max_decel_mps2=float(-steps["av_accel_mps2"].min()),
         timing=timing,
     )

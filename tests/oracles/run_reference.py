@@ -83,6 +83,26 @@ def reference_summary(steps: pd.DataFrame, g: Geometry) -> dict[str, Any]:
         "ramp_stop_room_m": g.ramp_length_m - stop["av_x_m"] if stop is not None else math.nan,
         "duration_s": rows[-1]["t_rel_s"],
         **_lane_change_ttc(rows, lc_start, end_s),
+        **_tracking_maxima(rows),
+    }
+
+
+def _tracking_maxima(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """Largest |value| of each tracking column (NaN rows skipped; NaN when all are), and the
+    acceleration's extremes."""
+
+    def largest(column: str) -> float:
+        present = [abs(float(r[column])) for r in rows if not math.isnan(float(r[column]))]
+        return max(present) if present else math.nan
+
+    accel = [float(r["av_accel_mps2"]) for r in rows]
+    return {
+        "max_lateral_error_m": largest("track_lat_err_m"),
+        "max_heading_error_rad": largest("track_heading_err_rad"),
+        "max_steer_rad": largest("av_steer_rad"),
+        "max_steer_rate_radps": largest("av_steer_rate_radps"),
+        "max_accel_mps2": max(accel),
+        "max_decel_mps2": -min(accel),
     }
 
 

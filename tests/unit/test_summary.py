@@ -35,8 +35,16 @@ def _steps(speed: np.ndarray, y: np.ndarray) -> pd.DataFrame:
     ttc_fv = np.where(t < 3.0, np.inf, 12.0 - t)  # finite from 3 s on, smallest at the end
     ttc_fv[::7] = np.nan  # FV out of range now and then
     ttc_rv = 4.0 + np.abs(t - 5.0)  # smallest at 5 s
+    # tracking columns: no reference at the first step, the largest |error| a negative one
+    lat_err = np.r_[np.nan, -0.05 * np.sin(t[1:])]
+    steer = 0.01 * np.cos(t)
     return pd.DataFrame(
         {
+            "av_accel_mps2": np.r_[0.0, np.diff(speed) / DT],
+            "track_lat_err_m": lat_err,
+            "track_heading_err_rad": 0.5 * lat_err,
+            "av_steer_rad": steer,
+            "av_steer_rate_radps": np.r_[0.0, np.diff(steer) / DT],
             "t_rel_s": t,
             "av_x_m": x,
             "av_y_m": y,
