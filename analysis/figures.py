@@ -1,4 +1,4 @@
-"""Every figure of ``rampctl figures``: the paper's Figs 2-9 and two on the traffic behind.
+"""Every figure of ``rampctl figures``: the paper's Figs 2-9, two on the traffic behind, one on tracking.
 
 Each figure function takes a :class:`~analysis.load.SweepData` and returns a
 :class:`~matplotlib.figure.Figure`, or raises :class:`~analysis.load.MissingData` when the
@@ -23,6 +23,7 @@ from analysis.figures_sweep import (
     fig9_mean_speed,
     fig12_distributions,
 )
+from analysis.figures_tracking import fig13_tracking
 from analysis.figures_traffic import fig10_time_space, fig11_traffic_behind
 from analysis.load import MissingData, SweepData
 from analysis.report import FigureNote
@@ -68,6 +69,11 @@ FIGURES = (
         "fig12_distributions",
         "Distributions per method: mean speed, decision time, lane-change start and duration, PET (not in the paper)",
         fig12_distributions,
+    ),
+    FigureSpec(
+        "fig13_tracking",
+        "Tracking the plan: lateral error and steering rate per tracking mode (not in the paper)",
+        fig13_tracking,
     ),
 )
 

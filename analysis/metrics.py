@@ -304,3 +304,37 @@ def rank_distribution(ranks: pd.DataFrame) -> pd.DataFrame:
         modal = max(range(1, n + 1), key=lambda k: (counts[f"rank_{k}"], -k)) if len(r) else math.nan
         rows[m] = {"states": len(r), **counts, "tied": int(r["tied"].sum()), "modal_rank": modal}
     return pd.DataFrame.from_dict(rows, orient="index")
+
+
+# -- the tracking layer (controller/run/vehicle.py) ----------------------------------------
+TRACKING_MEASURES = {  # RunSummary field -> report label; the tracking table's columns
+    "max_lateral_error_m": "max lateral error [m]",
+    "max_heading_error_rad": "max heading error [rad]",
+    "max_steer_rad": "max steering [rad]",
+    "max_steer_rate_radps": "max steering rate [rad/s]",
+    "max_accel_mps2": "max acceleration [m/s^2]",
+    "max_decel_mps2": "max deceleration [m/s^2]",
+}
+
+
+def tracking_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per method and ``tracking`` mode (rows in the runs' order): complete runs, merged runs,
+    AV-caused collisions, and the largest of each :data:`TRACKING_MEASURES` over the runs
+    (NaN: no run had a command to execute). Empty for a sweep without the tracking fields."""
+    r = ok_runs(runs)
+    if "tracking" not in r.columns or r.empty:
+        return pd.DataFrame()
+    rows = []
+    for (method, mode), g in r.groupby(["method", "tracking"], sort=False):
+        row: dict[str, object] = {
+            "method": method,
+            "tracking": mode,
+            "runs": len(g),
+            "merged": int(g["merged"].astype(bool).sum()),
+            "av_caused_collisions": int(g["av_caused_collisions"].astype(float).fillna(0).sum()),
+        }
+        for column in TRACKING_MEASURES:
+            v = g[column].astype(float)
+            row[column] = float(v.max()) if v.notna().any() else math.nan
+        rows.append(row)
+    return pd.DataFrame(rows).set_index(["method", "tracking"])

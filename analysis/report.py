@@ -24,6 +24,7 @@ from analysis.metrics import (
     BIMODAL_BC,
     PAPER_DECISION,
     PET_WARN_S,
+    TRACKING_MEASURES,
     TTC_CAP_S,
     TTC_SAFE_S,
     Stats,
@@ -31,6 +32,7 @@ from analysis.metrics import (
     decision_times_s,
     rank_distribution,
     state_ranks,
+    tracking_table,
     ttc_profile,
 )
 from analysis.run_metrics import DISTRIBUTIONS, METHOD_METRICS, method_summary, run_metrics
@@ -246,6 +248,39 @@ def _ttc_section(phases: pd.DataFrame) -> list[str]:
     return lines
 
 
+def _tracking_section(data: SweepData) -> list[str]:
+    """Per method and tracking mode: merges, AV-caused collisions and the executed motion's
+    extremes, beside the limits they must keep (controller/run/vehicle.py)."""
+    table = tracking_table(data.runs)
+    if table.empty:
+        return []
+    sc = data.manifest.get("scenario", {})
+    veh, trk = sc.get("vehicle", {}), sc.get("tracking", {})
+    lines = [
+        "",
+        "## Tracking the plan",
+        "",
+        '`tracking = "perfect"` places the AV exactly on its command (the paper\'s setting); `"stanley"` '
+        "follows it with a Stanley tracker on the kinematic bicycle model (eq. 1). Errors are the measured "
+        "state against the reference of the same step; maxima over each method's complete runs.",
+        "",
+    ]
+    header = ["method", "tracking", "runs", "merged", "AV-caused collisions", *TRACKING_MEASURES.values()]
+    rows = [
+        [method_label(str(m)), str(mode), *(str(int(r[c])) for c in ("runs", "merged", "av_caused_collisions"))]
+        + [fmt(float(r[c]), 4) for c in TRACKING_MEASURES]
+        for (m, mode), r in zip(table.index.to_list(), (row for _, row in table.iterrows()))
+    ]
+    lines += _table(header, rows)
+    lines += [
+        "",
+        f"Limits: steering {veh.get('max_steer_rad', 'n/a')} rad, steering rate "
+        f"{trk.get('max_steer_rate_radps', 'n/a')} rad/s (Stanley only), acceleration "
+        f"{veh.get('max_accel_mps2', 'n/a')} m/s^2, deceleration {veh.get('max_decel_mps2', 'n/a')} m/s^2.",
+    ]
+    return lines
+
+
 CURVATURE_MEASURES = {
     "mean_abs_curvature_1pm": "Mean |curvature| (arc-length weighted) [1/m]",
     "max_abs_curvature_1pm": "Peak |curvature| [1/m]",
@@ -437,10 +472,11 @@ def build_report(data: SweepData, figures: Sequence[FigureNote] = ()) -> Report:
     claims = headline_claims(data.runs, data.trajectory_states, per_run[["run_id", "pet_s"]])
     summary = method_summary(per_run, data.methods)
     phases = ttc_phases(data)
+    tracking = tracking_table(data.runs)
     lines = _header(data) + _coverage_section(data) + _claims_section(claims) + _choices_section(data)
     lines += _decision_section(data, figures) + _distributions_section(per_run, data.methods, figures)
     lines += _definitions() + _methods_section(summary, data.methods) + _ttc_section(phases)
-    lines += _curvature_section(data) + _figures_section(figures)
+    lines += _tracking_section(data) + _curvature_section(data) + _figures_section(figures)
     numbers = {
         "sweep_dir": str(data.root),
         "claims": [asdict(c) for c in claims],
@@ -453,6 +489,7 @@ def build_report(data: SweepData, figures: Sequence[FigureNote] = ()) -> Report:
             for m in data.methods
         },
         "ttc_around_lane_change": phases.to_dict(orient="index"),
+        "tracking": {f"{m} / {mode}": tracking.loc[(m, mode)].to_dict() for m, mode in tracking.index.to_list()},
         "curvature_over_start_states": {
             c: t.to_dict(orient="index")
             for c, t in (

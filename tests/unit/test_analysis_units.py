@@ -321,3 +321,30 @@ def test_notebooks_are_stored_without_outputs() -> None:
         nb = nbformat.read(NOTEBOOK_DIR / name, as_version=4)
         assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), name
         assert any("parameters" in c.metadata.get("tags", []) for c in nb.cells), name
+
+
+def test_tracking_table_groups_by_method_and_mode_and_takes_maxima():
+    from analysis.metrics import tracking_table
+
+    runs = pd.DataFrame(
+        {
+            "status": ["ok", "ok", "ok", "failed", "ok"],
+            "method": ["proposed", "proposed", "proposed", "proposed", "sumo"],
+            "tracking": ["perfect", "stanley", "stanley", "stanley", "stanley"],
+            "merged": [True, True, False, True, True],
+            "av_caused_collisions": [0.0, 0.0, 1.0, 5.0, 0.0],
+            "max_lateral_error_m": [0.0, 0.004, 0.012, 9.0, math.nan],
+            "max_heading_error_rad": [0.0, 0.001, 0.002, 9.0, math.nan],
+            "max_steer_rad": [0.01, 0.02, 0.015, 9.0, math.nan],
+            "max_steer_rate_radps": [0.1, 0.3, 0.5, 9.0, math.nan],
+            "max_accel_mps2": [2.0, 2.5, 1.0, 9.0, 2.6],
+            "max_decel_mps2": [1.0, 4.0, 6.0, 9.0, 1.9],
+        }
+    )
+    t = tracking_table(runs)
+    assert list(t.index) == [("proposed", "perfect"), ("proposed", "stanley"), ("sumo", "stanley")]
+    st = t.loc[("proposed", "stanley")]  # the failed run counts nowhere
+    assert (st["runs"], st["merged"], st["av_caused_collisions"]) == (2, 1, 1)
+    assert st["max_lateral_error_m"] == 0.012 and st["max_steer_rate_radps"] == 0.5 and st["max_decel_mps2"] == 6.0
+    assert math.isnan(t.loc[("sumo", "stanley"), "max_steer_rad"])  # SUMO drove: nothing to execute
+    assert tracking_table(runs.drop(columns="tracking")).empty  # a sweep from before the tracking layer
