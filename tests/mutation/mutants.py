@@ -34,6 +34,8 @@ RUNDIR_UNIT = ("tests/unit/test_rundir.py",)
 REPORT_ROWS = ("tests/slow/test_analysis.py::test_every_per_method_row_equals_recomputation",)
 FIGURES_DATA = ("tests/slow/test_analysis.py::test_figures_show_the_runs",)
 STRESS_PERTURBATIONS = ("tests/slow/test_stress.py::test_slice_each_perturbation_happened",)
+VEHICLE_UNIT = ("tests/unit/test_vehicle.py",)
+TRACKING_RUNS = ("tests/sumo/test_tracking_runs.py",)
 
 MUTANTS = (
     # -- the six bugs no test caught before issue 16 ------------------------------------------
@@ -402,5 +404,46 @@ MUTANTS = (
         'ttc=s["ttc_fv_s"])',
         "Figs 7-8 average inf instead of the cap",
         FIGURES_DATA,
+    ),
+    # -- the tracking layer (issue 17) ----------------------------------------------------------
+    Mutant(
+        "method-integrates-its-own-state",
+        "controller/methods/proposed.py",
+        "self.state = snap.av  # the measured state: every plan and step starts from it",
+        "pass",
+        "the proposed method plans from its own integration, not from the state SUMO reports",
+        TRACKING_RUNS,
+    ),
+    Mutant(
+        "tracker-without-steering-rate-limit",
+        "controller/domain/tracking.py",
+        "steer = _clamp(steer, measured.steer_rad - rate, measured.steer_rad + rate)",
+        "steer = steer",
+        "the tracker steers as fast as it likes",
+        VEHICLE_UNIT,
+    ),
+    Mutant(
+        "push-to-the-right",
+        "controller/run/vehicle.py",
+        "y_m=state.y_m + d.lateral_push_m * math.cos(h),",
+        "y_m=state.y_m - d.lateral_push_m * math.cos(h),",
+        "a lateral push moves the AV the other way than configured",
+        VEHICLE_UNIT,
+    ),
+    Mutant(
+        "dropout-applies-the-command",
+        "controller/run/vehicle.py",
+        "if disturbance.dropout:",
+        "if False:",
+        "a dropped actuation step is executed anyway",
+        VEHICLE_UNIT,
+    ),
+    Mutant(
+        "summary-lateral-error-from-heading",
+        "controller/run/summary.py",
+        'max_lateral_error_m=_max_abs(steps["track_lat_err_m"]),',
+        'max_lateral_error_m=_max_abs(steps["track_heading_err_rad"]),',
+        "the summary's lateral tracking error from the heading error column",
+        SUMMARY_UNIT,
     ),
 )
