@@ -63,6 +63,7 @@ class ProposedMethod(Method):
         self.plan: Plan | None = None
         self.plan_t0_s = 0.0
         self.first_plan: Plan | None = None  # its candidates are stored for Figs 2-3
+        self._target: VehicleState | None = None  # the last command's state
         self._steps_since_check = 0
         self._replan_every = max(1, round(sc.planner.replan_period_s / self.dt))
 
@@ -74,7 +75,7 @@ class ProposedMethod(Method):
         assert self.state is not None, "start() first"
         self.state = snap.av  # the measured state: every plan and step starts from it
         t = snap.t_rel_s
-        now: VehicleState | None = None  # the plan's state now, when the step follows a plan
+        plan_before = self.plan
         if self.phase in (Phase.RAMP, Phase.ABORT):
             self.unsat.update(self.state.speed_mps, self.virtual_main_speed(snap))
             if self.decision_time_s is None and self.unsat.should_change(
@@ -101,7 +102,6 @@ class ProposedMethod(Method):
             t_next = t + self.dt - self.plan_t0_s
             assert self.plan.trajectory is not None  # stored plans are ok, so they have one
             nxt = self.plan.trajectory.sample(t_next)
-            now = self.plan.trajectory.sample(t - self.plan_t0_s)
             if t_next >= self.plan.trajectory.t_end_s - 1e-9:  # the quintic is done
                 if self.phase == Phase.LANE_CHANGE:
                     self.phase = Phase.MAIN
@@ -132,15 +132,17 @@ class ProposedMethod(Method):
                 stop_at_x_m=self.road.ramp_length_m,
                 gap_leader=gap_leader,
             )
-        self.state = nxt
+        # a plan made this step starts at the measured state: the reference now (controller/run/vehicle.py)
+        now = snap.av if self.plan is not None and self.plan is not plan_before else None
+        self.state = self._target = nxt
         phase = Phase.STOP if self.phase == Phase.RAMP and nxt.speed_mps < 0.1 else self.phase
         return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase, nxt.steer_rad, now)
 
     def _off_plan(self, snap: Snapshot) -> str:
         """Why the measured state is no longer on the plan (``tracking.replan_*``), or "": a
         tracking error this large is replanned from where the AV is."""
-        assert self.plan is not None and self.plan.trajectory is not None  # following a stored plan
-        ref = self.plan.trajectory.sample(snap.t_rel_s - self.plan_t0_s)
+        ref = self._target  # where the plan had the AV now: the last command, sampled from it
+        assert ref is not None, "a lane change follows a command"
         lateral = tracking_error(snap.av, ref).lateral_m
         dv = snap.av.speed_mps - ref.speed_mps
         tr = self.sc.tracking
