@@ -14,6 +14,7 @@ from controller.methods.proposed import ProposedMethod
 from controller.run.loop import run_to_dir
 from controller.run.spec import RunSpec
 from controller.sumo.road import road_for
+from tests.oracles.run_reference import physics_violations, run_summary_mismatches
 
 SEED, DISTANCE = 3, 0.0
 
@@ -41,6 +42,11 @@ def test_stanley_follows_the_plan_within_the_limits(quick, tmp_path):
     assert s["max_accel_mps2"] <= sc.vehicle.max_accel_mps2 + 1e-9
     assert s["max_decel_mps2"] <= sc.vehicle.max_decel_mps2 + 1e-9
     assert st["av_steer_rad"].abs().max() > 0.0  # it steered
+    # the motion eq. 1 gives is physical (no teleports, sideways only along the heading), and
+    # the summary is its steps'
+    d = tmp_path / "stanley"
+    assert physics_violations(st, json.loads((d / "scenario.json").read_text())) == []
+    assert run_summary_mismatches(d) == {}
 
 
 class _Recording(ProposedMethod):
