@@ -39,6 +39,7 @@ from analysis.run_metrics import DISTRIBUTIONS, METHOD_METRICS, method_summary, 
 from analysis.style import method_label, trajectory_label
 from analysis.traffic import HARD_BRAKE_MPS2, SETTLE_S
 from controller.files import write_text_atomic
+from controller.planning.decision import THRESHOLD_PRINCIPLE
 
 REPORT_TITLE = "# Paper versus measured"  # report.md's first line: how an earlier report is recognised
 REPORT_FILES = ("report.md", "report.json")
@@ -197,10 +198,11 @@ def _definitions() -> list[str]:
         "*Time lost*: `sum max(0, 1 - v/v_ref) dt`, v_ref its speed when first seen; *SUMO timeLoss*: tripinfo, "
         f"only for followers whose trip ended before the run; *hard braking*: below {HARD_BRAKE_MPS2:g} m/s^2.",
         "- **Comfort**: peak |jerk| = max |da/dt| of the AV's longitudinal acceleration; peak |lateral accel| = "
-        "max |d^2y/dt^2| in the road frame. n/a for SUMO's one-step lane change (method `sumo`), which moves the "
-        "car to the next lane in one step; `sumo_lc`'s constant lateral speed starts and stops within a step, so "
-        "its peak lateral acceleration is that step's 10 m/s^2. The step that reaches the road end is left out: "
-        "SUMO emergency-stops the AV at the end of its route there.",
+        "max v^2 kappa of the driven path (kappa of the circle through three consecutive recorded positions, "
+        "v their mean speed). n/a for SUMO's one-step lane change (method `sumo`), which moves the car to the "
+        "next lane in one step; `sumo_lc`'s constant lateral speed starts and stops within a step, a kink in "
+        "its path, so its peak lateral acceleration is that kink's, about 10 m/s^2 at 22 m/s. The step that "
+        "reaches the road end is left out: SUMO emergency-stops the AV at the end of its route there.",
     ]
 
 
@@ -376,8 +378,12 @@ def _decision_section(data: SweepData, figures: Sequence[FigureNote]) -> list[st
         "",
         "The paper gives five numbers of its decision-time distribution; the measured distribution of the proposed "
         f"method's {m.n} decisions beside them (histogram: Fig. 6, with the paper's range, mean, median and "
-        f"mean +- std marked). The 0.1 s step makes the measured times multiples of 0.1 s. "
-        + _bimodality_text(bimodality_coefficient(t)),
+        f"mean +- std marked). The decision time is interpolated within the 0.1 s step (where the trigger rule "
+        "became true), not a multiple of it. " + _bimodality_text(bimodality_coefficient(t)),
+        "",
+        f"The threshold is a choice, and the measured times follow from it: {THRESHOLD_PRINCIPLE} It was not "
+        "fitted to the paper's distribution; the other parameters that move the decision time are named in the "
+        "choices table above (`decision.*`, the IDM and the gap rules).",
         "",
     ]
     rows = [[k, f"{getattr(paper, k):.2f}", fmt(getattr(m, k), 3)] for k in ("mean", "median", "std", "min", "max")]

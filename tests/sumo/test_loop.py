@@ -218,19 +218,34 @@ def test_summary_equals_the_steps(runs, key):
 
 @pytest.mark.parametrize("key", PLACED)
 def test_unsatisfactory_levels_follow_eq_3_and_reset_at_the_merge(runs, quick, key):
-    """C_AV in steps.parquet is the sum of eq. 3 over the steps before (in the ramp and abort
-    phases, with the AV's speed); the decision comes at the step it reaches the threshold;
-    after the merge event C_AV and C_vir are 0."""
+    """C_AV in steps.parquet is eq. 3 integrated with the trapezoid rule over the samples before
+    (in the ramp and abort phases, with the AV's speed; a row holds the sums before its own
+    sample, and the first sample only starts them); the decision time is where C_AV, linear
+    between two samples, reaches the threshold (when the gain condition holds there), not a
+    multiple of the step; after the merge event C_AV and C_vir are 0."""
     st, events = _steps(runs[key]), pd.read_parquet(runs[key] / "events.parquet")
-    v_des, dt = quick.av.desired_speed_mps, quick.run.step_s
+    v_des = quick.av.desired_speed_mps
     t_merge = events.loc[events["kind"] == "merge", "t_rel_s"].iloc[0]
-    t_decision = events.loc[events["kind"] == "decision", "t_rel_s"].iloc[0]
     before = st[st["t_rel_s"] < t_merge - 1e-9]
-    counted = before["phase"].isin(["ramp", "abort"]).to_numpy()
-    rate = np.where(counted, (v_des - before["av_speed_mps"].to_numpy()) / v_des * dt, 0.0)
-    np.testing.assert_allclose(before["c_av_s"], np.r_[0.0, np.cumsum(rate)[:-1]], rtol=0, atol=1e-12)
-    reached = st.loc[st["c_av_s"] >= quick.decision.threshold_s - 1e-9, "t_rel_s"]
-    assert reached.iloc[0] == pytest.approx(t_decision + dt)  # a row holds the sums before that step's update
+    expected, c, last = [], 0.0, None
+    for t, v, phase in before[["t_rel_s", "av_speed_mps", "phase"]].itertuples(index=False):
+        expected.append(c)
+        if phase in ("ramp", "abort"):
+            if last is not None:
+                c += (1.0 - 0.5 * (last[1] + v) / v_des) * (t - last[0])
+            last = (t, v)
+    np.testing.assert_allclose(before["c_av_s"], expected, rtol=0, atol=1e-12)
+    c_av, c_vir, t = (before[k].to_numpy(float) for k in ("c_av_s", "c_vir_s", "t_rel_s"))
+    k = int(np.flatnonzero(c_av >= quick.decision.threshold_s)[0])  # row k: the sums after sample k - 1
+    f = (quick.decision.threshold_s - c_av[k - 1]) / (c_av[k] - c_av[k - 1])
+    crossing = t[k - 2] + f * (t[k - 1] - t[k - 2])
+    decided = json.loads((runs[key] / "summary.json").read_text())["decision_time_s"]
+    gain = c_av[k - 1 : k + 1] - c_vir[k - 1 : k + 1] - quick.decision.gain_threshold_s
+    if (gain >= 0.0).all():
+        assert decided == pytest.approx(crossing, abs=1e-9)
+    else:
+        assert decided >= crossing - 1e-9
+    assert not np.isclose(decided * 10.0, round(decided * 10.0), atol=1e-6)  # not on the step grid
     assert before["c_av_s"].iloc[-1] > quick.decision.threshold_s
     after = st[st["t_rel_s"] >= t_merge - 1e-9]
     assert len(after) > 5 and (after["c_av_s"] == 0.0).all() and (after["c_vir_s"] == 0.0).all()

@@ -47,7 +47,7 @@ def test_every_key_in_paper_toml_is_a_known_field(paper_toml):
         ("planner.num_d=2.5", "planner.num_d: expected an integer"),
         ("planner.num_d=401", "planner.num_d: must be <= 400"),
         ("planner.num_d=0", "planner.num_d: must be >= 1"),
-        ("planner.d_max_m=10", "planner.d_max_m: must be >= planner.d_min_m"),
+        ("planner.d_max_m=5", "planner.d_max_m: must be >= planner.d_min_m"),
         ("run.step_s=inf", "run.step_s: must be finite"),
         ("av.start_speed_mps=100", "av.start_speed_mps: 100 m/s is above vehicle.max_speed_mps (33 m/s)"),
         ("av.fv_speed_mps=40", "av.fv_speed_mps: 40 m/s is above"),
