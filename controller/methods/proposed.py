@@ -154,7 +154,8 @@ class ProposedMethod(Method):
         else:  # ramp: toward the chosen gap
             assert self.gap is not None  # chosen above in this phase
             x, v, a = self.advance(self.state, accel_mps2=self.gap.accel_mps2, stop_at_x_m=self.road.ramp_length_m)
-            nxt = VehicleState(x_m=x, y_m=self.state.y_m, heading_rad=0.0, speed_mps=v, accel_mps2=a)
+            # along the ramp-lane centre: from a measured state beside it (a push) the reference leads back
+            nxt = VehicleState(x_m=x, y_m=self.road.ramp_lane_y_m, heading_rad=0.0, speed_mps=v, accel_mps2=a)
         # a plan made this step starts at the measured state: the reference now (controller/run/vehicle.py)
         now = snap.av if self.plan is not None and self.plan is not plan_before else None
         self.state = self._target = nxt
