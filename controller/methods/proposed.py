@@ -5,11 +5,13 @@ Phases:
   speed to it (:mod:`controller.planning.decision`: behind the ramp-lane leader, speed
   capped to stop before the ramp end); C_AV and C_vir (V_vir: the speed of a virtual
   twin in the chosen gap) accumulate; once the rule fires, a plan is sought every step.
-- ``lane_change``: the chosen quintic is tracked exactly (moveToXY). Every
+- ``lane_change``: the chosen quintic is the reference the AV follows (exactly, or
+  through the tracking layer, controller/run/vehicle.py). Every
   ``planner.replan_period_s`` the rest of the plan is checked against fresh
   predictions (the main-lane vehicles behind the AV with ``planner.prediction``, as
-  drivers reacting to it under ``idm_follower``); when it became unsafe a new plan is
-  made from the current state, and when none is safe the manoeuvre is aborted.
+  drivers reacting to it under ``idm_follower``); when it became unsafe, or the
+  measured state is off the plan by more than ``tracking.replan_*``, a new plan is made
+  from the measured state, and when none is safe the manoeuvre is aborted.
 - ``abort``: a quintic back to the ramp-lane centre (or lane keeping when none is
   safe and the body is still within the ramp lane: the heading is straightened within
   the steering and lateral-acceleration limits); a main-lane plan is tried every step
@@ -36,6 +38,7 @@ from controller.domain.idm import idm_interaction_accel
 from controller.domain.prediction import EgoMotion, predict
 from controller.domain.road import RoadGeometry
 from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState, body_centre
+from controller.domain.tracking import tracking_error
 from controller.methods.base import Method
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
@@ -84,6 +87,7 @@ class ProposedMethod(Method):
         self.plan: Plan | None = None
         self.plan_t0_s = 0.0
         self.first_plan: Plan | None = None  # its candidates are stored for Figs 2-3
+        self._target: VehicleState | None = None  # the last command's state
         self._steps_since_check = 0
         self._replan_every = max(1, round(sc.planner.replan_period_s / self.dt))
 
@@ -97,7 +101,9 @@ class ProposedMethod(Method):
     # -- phases ---------------------------------------------------------------------
     def act(self, snap: Snapshot) -> Command:
         assert self.state is not None and self.twin is not None, "start() first"
+        self.state = snap.av  # the measured state: every plan and step starts from it
         t = snap.t_rel_s
+        plan_before = self.plan
         self._track_accelerations(snap)
         if self.phase in (Phase.RAMP, Phase.ABORT):
             self.gap = self._choose_gap(snap)
@@ -120,9 +126,10 @@ class ProposedMethod(Method):
                     self.log(t, "replan_back", "way back found")
         elif self.phase == Phase.LANE_CHANGE:
             self._steps_since_check += 1
-            if self._steps_since_check >= self._replan_every:
+            off = self._off_plan(snap)
+            if off or self._steps_since_check >= self._replan_every:
                 self._steps_since_check = 0
-                self._check_plan(snap)
+                self._check_plan(snap, off_plan=off)
         elif self.phase == Phase.COMMIT and self._try_plan(snap, self.road.main_lane_y_m):
             self.phase = Phase.LANE_CHANGE
             self.log(t, "plan", self._plan_detail())
@@ -147,10 +154,25 @@ class ProposedMethod(Method):
         else:  # ramp: toward the chosen gap
             assert self.gap is not None  # chosen above in this phase
             x, v, a = self.advance(self.state, accel_mps2=self.gap.accel_mps2, stop_at_x_m=self.road.ramp_length_m)
-            nxt = VehicleState(x_m=x, y_m=self.state.y_m, heading_rad=0.0, speed_mps=v, accel_mps2=a)
-        self.state = nxt
+            # along the ramp-lane centre: from a measured state beside it (a push) the reference leads back
+            nxt = VehicleState(x_m=x, y_m=self.road.ramp_lane_y_m, heading_rad=0.0, speed_mps=v, accel_mps2=a)
+        # a plan made this step starts at the measured state: the reference now (controller/run/vehicle.py)
+        now = snap.av if self.plan is not None and self.plan is not plan_before else None
+        self.state = self._target = nxt
         phase = Phase.STOP if self.phase == Phase.RAMP and nxt.speed_mps < 0.1 else self.phase
-        return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase)
+        return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase, nxt.steer_rad, now)
+
+    def _off_plan(self, snap: Snapshot) -> str:
+        """Why the measured state is no longer on the plan (``tracking.replan_*``), or "": a
+        tracking error this large is replanned from where the AV is."""
+        ref = self._target  # where the plan had the AV now: the last command, sampled from it
+        assert ref is not None, "a lane change follows a command"
+        lateral = tracking_error(snap.av, ref).lateral_m
+        dv = snap.av.speed_mps - ref.speed_mps
+        tr = self.sc.tracking
+        if abs(lateral) > tr.replan_lateral_m or abs(dv) > tr.replan_speed_mps:
+            return f"off the plan by {lateral:+.3f} m, {dv:+.3f} m/s: "
+        return ""
 
     def _track_accelerations(self, snap: Snapshot) -> None:
         """Each neighbour's acceleration, averaged over ``ACCEL_AVERAGE_S`` from its speed changes
@@ -289,25 +311,27 @@ class ProposedMethod(Method):
             self.first_plan = plan
         return True
 
-    def _check_plan(self, snap: Snapshot) -> None:
-        """Keep the plan while its remainder is safe; otherwise replan or abort."""
+    def _check_plan(self, snap: Snapshot, *, off_plan: str = "") -> None:
+        """Keep the plan while its remainder is safe and the AV on it; otherwise replan or abort."""
         assert self.plan is not None
         assert self.plan.trajectory is not None  # stored plans are ok, so they have one
-        if self._remainder_safe(snap, self.plan.trajectory, snap.t_rel_s - self.plan_t0_s):
+        if not off_plan and self._remainder_safe(snap, self.plan.trajectory, snap.t_rel_s - self.plan_t0_s):
             return
         t = snap.t_rel_s
         if self._try_plan(snap, self.road.main_lane_y_m):
-            self.log(t, "replan", self._plan_detail())
+            self.log(t, "replan", off_plan + self._plan_detail())
             return
         back = self._back_plan(snap)
         if not back.ok and not self._within_ramp_lane():
             self.phase = Phase.COMMIT  # half in the main lane: stopping there or turning back is worse
-            self.log(t, "commit", "no safe plan, body in the main lane: keep the path, brake for what is ahead")
+            self.log(
+                t, "commit", f"{off_plan}no safe plan, body in the main lane: keep the path, brake for what is ahead"
+            )
             return
         self.phase = Phase.ABORT
         self.plan = back if back.ok else None
         self.plan_t0_s = t
-        self.log(t, "abort", "back to the ramp lane" if back.ok else "no safe way back: lane keeping")
+        self.log(t, "abort", off_plan + ("back to the ramp lane" if back.ok else "no safe way back: lane keeping"))
 
     def _remainder_safe(self, snap: Snapshot, tr: QuinticTrajectory, elapsed: float) -> bool:
         """The rest of the lane change against the traffic: the main-lane vehicles behind the AV
