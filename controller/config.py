@@ -35,6 +35,7 @@ class RunConfig:
     sensing_range_m: float = _f(100.0, 5.0, 1000.0)
     clear_zone_m: float = _f(8.0, 0.0, 100.0)  # background vehicles this close to a placed vehicle are removed
     clear_headway_s: float = _f(1.5, 0.0, 10.0)  # ... and behind it within this time gap at its speed
+    measure_s: float = _f(600.0, 1.0, 86400.0)  # traffic experiment: the measurement window after the warm-up
 
 
 @dataclass(frozen=True)
@@ -218,6 +219,65 @@ class SweepConfig:
 
 
 @dataclass(frozen=True)
+class FleetConfig:
+    """The traffic experiment's controlled vehicles (docs/traffic.md)."""
+
+    av_share: float = _f(0.0, 0.0, 1.0)  # share of the ramp flow driven by the method: ids av.0, av.1, ...
+
+
+@dataclass(frozen=True)
+class MeasureConfig:
+    """SUMO's own measurements of a traffic run (docs/traffic.md): detectors, edge and lane data.
+
+    Positions are x in the road frame (0 at the start of the ramp lane); each must lie on a lane of
+    the net. ``bin_s`` must divide ``run.warmup_s`` and ``run.measure_s``, so that the bins tile the
+    measurement window.
+    """
+
+    bin_s: float = _f(60.0, 1.0, 3600.0)  # aggregation period of the loops, the lane-area detectors, edge/lane data
+    upstream_loop_x_m: float = _f(-250.0, -1e5, 1e5)  # main lane, upstream of the merge
+    ramp_loop_x_m: float = _f(2.0, -1e5, 1e5)  # ramp lane, under a ramp vehicle as it enters (counted on insertion)
+    merge_loop_x_m: float = _f(185.0, -1e5, 1e5)  # main lane, just after the ramp end
+    downstream_loop_x_m: float = _f(580.0, -1e5, 1e5)  # main lane, after the merge: the throughput
+    fcd_period_s: float = _f(1.0, 0.0, 60.0)  # fcd.xml every this many seconds (0: every step)
+    ttc_conflict_s: float = _f(3.0, 0.1, 30.0)  # a conflict: TTC below this (SUMO's SSM and the project's 2-D TTC)
+    ssm_all_vehicles: bool = _f(True)  # SUMO's SSM device on every vehicle (else on the AVs only)
+
+
+@dataclass(frozen=True)
+class BackgroundConfig:
+    """The traffic experiment's background drivers: a SUMO vType distribution (vType ``human``).
+
+    ``types`` members, equally likely, each a driver of ``car_follow_model`` whose headway and
+    acceleration are the (i + 0.5) / types quantiles of normal distributions (mean, dev); their
+    desired speeds keep ``demand.speed_factor_*`` and their imperfection ``demand.sigma``. The
+    AVs' vehicle types keep ``vehicle.*`` (the controlled vehicle). The paper experiment's
+    vehicles all keep ``vehicle.*`` and ``demand.*`` (docs/traffic.md).
+    """
+
+    car_follow_model: str = _f("Krauss", choices=("Krauss", "IDM", "EIDM", "KraussPS", "ACC", "W99"))
+    types: int = _f(5, 1, 100)
+    length_m: float = _f(4.5, 1.0, 20.0)
+    width_m: float = _f(2.0, 0.5, 4.0)
+    min_gap_m: float = _f(2.5, 0.0, 20.0)
+    max_speed_mps: float = _f(33.0, 1.0, 100.0)
+    tau_s: float = _f(1.0, 0.1, 5.0)  # mean headway
+    tau_dev_s: float = _f(0.2, 0.0, 2.0)
+    accel_mps2: float = _f(2.6, 0.1, 10.0)  # mean maximum acceleration
+    accel_dev_mps2: float = _f(0.4, 0.0, 5.0)
+    decel_mps2: float = _f(4.5, 0.1, 15.0)
+    emergency_decel_mps2: float = _f(9.0, 0.1, 15.0)
+
+
+@dataclass(frozen=True)
+class SumoConfig:
+    """What a scenario adds to SUMO's command line (every experiment)."""
+
+    additional_files: tuple[str, ...] = ()  # relative to the scenario file; copied into the run directory
+    options: tuple[str, ...] = ()  # e.g. ["--lanechange.duration", "2"]; options the controller owns are refused
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str = "paper"
     description: str = ""
@@ -234,10 +294,20 @@ class Scenario:
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     base_dir: str = "."  # directory of the scenario file; relative paths resolve against it
+    experiment: str = _f("paper", choices=("paper", "traffic"))  # docs/traffic.md
+    fleet: FleetConfig = field(default_factory=FleetConfig)
+    measure: MeasureConfig = field(default_factory=MeasureConfig)
+    sumo: SumoConfig = field(default_factory=SumoConfig)
+    background: BackgroundConfig = field(default_factory=BackgroundConfig)
 
     @property
     def net_path(self) -> Path:
         return (Path(self.base_dir) / self.road.net_file).resolve()
+
+    @property
+    def additional_paths(self) -> tuple[Path, ...]:
+        """``sumo.additional_files``, resolved against the scenario's directory."""
+        return tuple((Path(self.base_dir) / f).resolve() for f in self.sumo.additional_files)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain, TOML-compatible dict (``base_dir`` excluded)."""
@@ -386,6 +456,9 @@ def _check_consistency(sc: Scenario) -> None:
         raise InputError("av.rv_gap_m: puts the RV before the start of the ramp lane")
     for d in sc.sweep.distances_m:
         check_distance(sc, d, key="sweep.distances_m")
+    check_sumo_options(sc.sumo.options)
+    if sc.experiment == "traffic":
+        _check_traffic_window(sc)
     for key in sc.sweep.axes:
         if key.startswith("sweep."):
             raise InputError(f"sweep.axes.{key}: cannot sweep over the sweep table itself")
@@ -393,6 +466,63 @@ def _check_consistency(sc: Scenario) -> None:
             _set_dotted(sc.to_dict(), key, None)
         except InputError:
             raise InputError(f"sweep.axes: unknown scenario key '{key}'") from None
+
+
+# SUMO options the controller sets itself (controller/sumo/sim.py, controller/run/fleet.py): a scenario may not
+# change them, because the loop, the collision check or the run directory's outputs depend on them
+CONTROLLER_OPTIONS = (
+    "net-file",
+    "route-files",
+    "additional-files",
+    "step-length",
+    "seed",
+    "begin",
+    "end",
+    "collision.",
+    "fcd-output",
+    "device.fcd.",
+    "device.ssm.",
+    "device.emissions.",
+    "tripinfo-output",
+    "collision-output",
+    "log",
+    "time-to-teleport",
+    "precision",
+    "start",
+    "quit-on-end",
+    "configuration-file",
+    "save-configuration",
+    "remote-port",
+    "num-clients",
+)
+
+
+def check_sumo_options(options: tuple[str, ...]) -> None:
+    """``sumo.options``: SUMO long options and their values; those the controller owns are refused by name."""
+    for i, opt in enumerate(options):
+        if not opt.startswith("-") or _is_number(opt):
+            continue  # the value of the option before it
+        name = opt.lstrip("-").split("=", 1)[0]
+        if not opt.startswith("--") or not name:
+            raise InputError(f"sumo.options[{i}]: {opt!r}: write SUMO's long option names (--name)")
+        if name == "c" or any(name == o or (o.endswith(".") and name.startswith(o)) for o in CONTROLLER_OPTIONS):
+            raise InputError(f"sumo.options[{i}]: {opt} is set by the controller and cannot be changed")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _check_traffic_window(sc: Scenario) -> None:
+    """The measurement bins must tile the window [warm-up, warm-up + measure]."""
+    b = sc.measure.bin_s
+    for key, value in (("run.warmup_s", sc.run.warmup_s), ("run.measure_s", sc.run.measure_s)):
+        if abs(value / b - round(value / b)) > 1e-9:
+            raise InputError(f"{key}: {value:g} s is not a multiple of measure.bin_s ({b:g} s)")
 
 
 def check_distance(sc: Scenario, distance_m: float, *, key: str = "distance") -> None:
@@ -447,4 +577,7 @@ def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ())
     sc = apply_overrides(sc, list(overrides))
     if not sc.net_path.is_file():
         raise InputError(f"road.net_file: {str(sc.net_path)!r} not found")
+    for i, path in enumerate(sc.additional_paths):
+        if not path.is_file():
+            raise InputError(f"sumo.additional_files[{i}]: {str(path)!r} not found")
     return sc

@@ -18,7 +18,7 @@ import pandas as pd
 
 from controller.config import Scenario
 from controller.domain.footprint import ttc_2d
-from controller.domain.ids import FV_ID, RV_ID
+from controller.domain.ids import AV_ID, FV_ID, RV_ID
 from controller.domain.state import Lane, Neighbour, Snapshot
 from controller.files import write_json_atomic
 from controller.methods.base import Method
@@ -75,7 +75,16 @@ def step_row(snap: Snapshot, method: Method, cmd_speed: float, overlap_ids: list
 
 def read_snapshot(sim: Sim, t0: float, sc: Scenario) -> Snapshot | None:
     """What the method sees after the last step; None once the AV has left the network."""
-    av = sim.read_av()
+    return vehicle_snapshot(sim, AV_ID, t0, sc, fv_id=FV_ID, rv_id=RV_ID)
+
+
+def vehicle_snapshot(
+    sim: Sim, vid: str, t0: float, sc: Scenario, *, fv_id: str | None = None, rv_id: str | None = None
+) -> Snapshot | None:
+    """What the method driving ``vid`` (controlled since SUMO time ``t0``) sees after the last step,
+    with ``fv_id``/``rv_id`` as its designated front and rear vehicles (none: ``None``); None once
+    ``vid`` has left the network."""
+    av = sim.read_controlled(vid)
     if av is None:
         return None
     return Snapshot(
@@ -85,9 +94,9 @@ def read_snapshot(sim: Sim, t0: float, sc: Scenario) -> Snapshot | None:
         av_lane=av.lane,
         av_length_m=sc.vehicle.length_m,
         av_width_m=sc.vehicle.width_m,
-        fv=sim.read(FV_ID),
-        rv=sim.read(RV_ID),
-        neighbours=sim.surroundings(),
+        fv=sim.read(fv_id) if fv_id is not None else None,
+        rv=sim.read(rv_id) if rv_id is not None else None,
+        neighbours=sim.surroundings_of(vid),
     )
 
 
@@ -168,6 +177,10 @@ def execute_run(
     snap, method)`` is called every step (the GUI replay draws with it).
     """
     validate_spec(sc, spec)
+    if sc.experiment == "traffic":  # a fleet in real flows: its own loop (docs/traffic.md)
+        from controller.run.fleet import execute_traffic_run
+
+        return execute_traffic_run(sc, spec, run_dir, gui=gui, delay_ms=delay_ms)
     method = make_method(spec.method, sc) if method is None else method
     run_dir = Path(run_dir)
     _, demand = rundir.write_inputs(sc, run_dir)

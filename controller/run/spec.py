@@ -26,3 +26,7 @@ def validate_spec(sc: Scenario, spec: RunSpec) -> None:
         raise InputError(f"backend: must be libsumo or traci, got {spec.backend!r}")
     if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or not 0 <= spec.seed < 2**31:
         raise InputError(f"seed: must be an integer in [0, 2^31), got {spec.seed!r}")
+    if sc.experiment == "traffic":
+        from controller.run.fleet import check_traffic  # fleet imports this module
+
+        check_traffic(sc)

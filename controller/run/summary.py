@@ -96,6 +96,22 @@ class RunSummary:
     ramp_overrun_m: float  # see ramp_overrun_m()
     commits: int  # fallbacks that kept the path into the main lane
     timing: Timing
+    # the traffic experiment (docs/traffic.md): a paper run has one AV and no traffic measures (NaN)
+    experiment: str = "paper"
+    av_count: int = 1  # AVs the run controlled
+    av_merged: int = 0  # ... of which merged (``merged`` for each)
+    av_ramp_stops: int = 0  # ... of which stood in the ramp lane (``stopped_on_ramp``)
+    av_on_ramp_at_end: int = 0  # ... of which were still in the ramp lane when the run ended
+    av_ttc_conflicts: int = 0  # (AV, vehicle) pairs whose 2-D TTC fell below measure.ttc_conflict_s
+    measure_s: float = math.nan  # the measurement window (after the warm-up)
+    inflow_veh_per_h: float = math.nan  # upstream and ramp loops, over the window
+    throughput_veh_per_h: float = math.nan  # downstream loop, over the window
+    main_delay_s_per_veh: float = math.nan  # mean timeLoss (tripinfo) of main-lane trips that ended in the window
+    ramp_delay_s_per_veh: float = math.nan  # ... of ramp trips (human and AV)
+    main_trips: int = 0  # the trips of those means
+    ramp_trips: int = 0
+    co2_g_per_km: float = math.nan  # every vehicle's CO2 per km driven in the window (edge emissions)
+    ssm_conflicts: int = 0  # SUMO's SSM conflicts with a TTC below measure.ttc_conflict_s that began in the window
 
     def to_dict(self, perturbations: dict[str, float]) -> dict[str, Any]:
         return {**dataclasses.asdict(self), **perturbations}
@@ -143,18 +159,18 @@ def ramp_overrun_m(sc: Scenario, steps: pd.DataFrame) -> float:
     return worst
 
 
-def summarise(
+def av_measures(
     sc: Scenario,
-    spec: RunSpec,
     steps: pd.DataFrame,
     *,
+    vid: str = AV_ID,
     decision_time_s: float | None,
     event_kinds: Sequence[str],
     contacts: Sequence[Contact],
     sumo_collisions: Sequence[SumoCollision],
-    end_reason: str,
-    timing: Timing,
-) -> RunSummary:
+) -> dict[str, Any]:
+    """The :class:`RunSummary` fields that describe one controlled vehicle ``vid`` (its rows of
+    ``steps.parquet``, its method's decision and events, its contacts and SUMO collisions)."""
     t = steps["t_rel_s"].to_numpy()
     y = steps["av_y_m"].to_numpy()
     x = steps["av_x_m"].to_numpy()
@@ -167,18 +183,71 @@ def summarise(
     ttc_finite = ttc[np.isfinite(ttc)]
     i_start = np.flatnonzero(t == lc_start)
     others = sorted({c.other for c in contacts})
-    collided_with = sorted({c.victim if c.collider == AV_ID else c.collider for c in sumo_collisions})
-    av_caused = {c.other for c in contacts if c.av_at_fault} | {
-        c.victim for c in sumo_collisions if c.collider == AV_ID
-    }
+    collided_with = sorted({c.victim if c.collider == vid else c.collider for c in sumo_collisions})
+    av_caused = {c.other for c in contacts if c.av_at_fault} | {c.victim for c in sumo_collisions if c.collider == vid}
     not_av = (
-        {c.other for c in contacts if not c.av_at_fault} | {c.collider for c in sumo_collisions if c.victim == AV_ID}
+        {c.other for c in contacts if not c.av_at_fault} | {c.collider for c in sumo_collisions if c.victim == vid}
     ) - av_caused
     stopped = (speed < STOP_SPEED_MPS) & (steps["av_lane"] == Lane.RAMP)
     first_stop = np.flatnonzero(stopped.to_numpy())
     stop_x = float(steps["av_x_m"].iloc[first_stop[0]]) if first_stop.size else math.nan
     min_ttc = _min_finite(steps["ttc_min_s"])
     i_min = steps["ttc_min_s"].astype(float).idxmin() if steps["ttc_min_s"].notna().any() else None
+    conflict = steps["ttc_min_s"].to_numpy(dtype=float) < sc.measure.ttc_conflict_s
+    return {
+        "merged": bool(math.isfinite(lc_end)) and not collided_with and not others,
+        "collisions": max(len(collided_with), len(others)),
+        "sumo_collisions": len(collided_with),
+        "project_collisions": len(others),
+        "collision_partners": sorted(set(others) | set(collided_with)),
+        "decision_time_s": decision_time_s if decision_time_s is not None else math.nan,
+        "lane_change_start_s": lc_start,
+        "lane_change_end_s": lc_end,
+        "lane_change_duration_s": lc_end - lc_start,
+        "merge_x_m": float(x[np.flatnonzero(t == lc_end)[0]]) if math.isfinite(lc_end) else math.nan,
+        "mean_speed_mps": float(speed.mean()),
+        "std_speed_mps": float(speed.std(ddof=0)),
+        "min_ttc_fv_s": float(ttc_finite.min()) if ttc_finite.size else math.inf,
+        "ttc_fv_at_lane_change_start_s": float(ttc[i_start[0]]) if i_start.size else math.nan,
+        "stopped_on_ramp": bool(stopped.any()),
+        "aborts": sum(k == "abort" for k in event_kinds),
+        "replans": sum(k == "replan" for k in event_kinds),
+        "duration_s": float(t[-1]) if len(t) else 0.0,
+        "min_ttc_rv_s": _min_finite(steps["ttc_rv_s"]),
+        "min_ttc_s": min_ttc,
+        "min_ttc_partner": str(steps.at[i_min, "ttc_min_id"]) if i_min is not None and math.isfinite(min_ttc) else "",
+        "av_caused_collisions": len(av_caused),
+        "other_caused_collisions": len(not_av),
+        "contact_kinds": sorted({c.kind for c in contacts}),
+        "sumo_av_collider": len({c.victim for c in sumo_collisions if c.collider == vid}),
+        "ramp_stop_x_m": stop_x,
+        "ramp_stop_room_m": sc.road.ramp_length_m - stop_x,
+        "ramp_overrun_m": ramp_overrun_m(sc, steps),
+        "commits": sum(k == "commit" for k in event_kinds),
+        "av_ttc_conflicts": len(set(steps["ttc_min_id"].to_numpy()[conflict])),
+    }
+
+
+def summarise(
+    sc: Scenario,
+    spec: RunSpec,
+    steps: pd.DataFrame,
+    *,
+    decision_time_s: float | None,
+    event_kinds: Sequence[str],
+    contacts: Sequence[Contact],
+    sumo_collisions: Sequence[SumoCollision],
+    end_reason: str,
+    timing: Timing,
+) -> RunSummary:
+    av = av_measures(
+        sc,
+        steps,
+        decision_time_s=decision_time_s,
+        event_kinds=event_kinds,
+        contacts=contacts,
+        sumo_collisions=sumo_collisions,
+    )
     return RunSummary(
         status="ok",
         method=spec.method,
@@ -187,39 +256,13 @@ def summarise(
         backend=spec.backend,
         fv_id=FV_ID,
         rv_id=RV_ID,
-        merged=bool(math.isfinite(lc_end)) and not collided_with and not others,
-        collisions=max(len(collided_with), len(others)),
-        sumo_collisions=len(collided_with),
-        project_collisions=len(others),
-        collision_partners=sorted(set(others) | set(collided_with)),
-        decision_time_s=decision_time_s if decision_time_s is not None else math.nan,
-        lane_change_start_s=lc_start,
-        lane_change_end_s=lc_end,
-        lane_change_duration_s=lc_end - lc_start,
-        merge_x_m=float(x[np.flatnonzero(t == lc_end)[0]]) if math.isfinite(lc_end) else math.nan,
-        mean_speed_mps=float(speed.mean()),
-        std_speed_mps=float(speed.std(ddof=0)),
-        min_ttc_fv_s=float(ttc_finite.min()) if ttc_finite.size else math.inf,
-        ttc_fv_at_lane_change_start_s=float(ttc[i_start[0]]) if i_start.size else math.nan,
-        stopped_on_ramp=bool(stopped.any()),
-        aborts=sum(k == "abort" for k in event_kinds),
-        replans=sum(k == "replan" for k in event_kinds),
         end_reason=end_reason,
-        duration_s=float(t[-1]) if len(t) else 0.0,
         sumo_version=sumo_version(),
         package_version=__version__,
         scenario=sc.name,
         scenario_sha256=sc.sha256(),
-        min_ttc_rv_s=_min_finite(steps["ttc_rv_s"]),
-        min_ttc_s=min_ttc,
-        min_ttc_partner=str(steps.at[i_min, "ttc_min_id"]) if i_min is not None and math.isfinite(min_ttc) else "",
-        av_caused_collisions=len(av_caused),
-        other_caused_collisions=len(not_av),
-        contact_kinds=sorted({c.kind for c in contacts}),
-        sumo_av_collider=len({c.victim for c in sumo_collisions if c.collider == AV_ID}),
-        ramp_stop_x_m=stop_x,
-        ramp_stop_room_m=sc.road.ramp_length_m - stop_x,
-        ramp_overrun_m=ramp_overrun_m(sc, steps),
-        commits=sum(k == "commit" for k in event_kinds),
         timing=timing,
+        av_merged=int(av["merged"]),
+        av_ramp_stops=int(av["stopped_on_ramp"]),
+        **av,
     )

@@ -10,6 +10,7 @@ docs/sumo-notes.md has the SUMO facts behind each call.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -94,6 +95,9 @@ class Sim:
         self._length: dict[str, float] = {}
         self._width: dict[str, float] = {}
         self.time_s = 0.0
+        self._options: dict[str, str | None] = {}  # see set_options
+        self._extra_args: list[str] = []
+        self._pending: dict[str, tuple[float, float]] = {}  # moved vehicle -> (speed, accel) to report after the step
 
     # -- life cycle -------------------------------------------------------------
     def command_line(self) -> list[str]:
@@ -145,7 +149,34 @@ class Sim:
             cmd += ["--start", "--quit-on-end", "--delay", f"{self.delay_ms:g}"]
             if self.gui_settings is not None and self.gui_settings.is_file():
                 cmd += ["--gui-settings-file", str(self.gui_settings)]
-        return cmd
+        return self._with_options(cmd)
+
+    def set_options(self, replace: dict[str, str | None], extra: list[str]) -> Sim:
+        """Before :meth:`start`: give options of the command line other values (``None`` drops the
+        option and its value) and append ``extra`` arguments (the scenario's ``sumo.options``)."""
+        self._options = dict(replace)
+        self._extra_args = list(extra)
+        return self
+
+    def _with_options(self, cmd: list[str]) -> list[str]:
+        if not self._options and not self._extra_args:
+            return cmd
+        out = list(cmd[:1])
+        i = 1
+        while i < len(cmd):
+            opt = cmd[i]
+            takes_value = opt.startswith("--") and i + 1 < len(cmd) and not cmd[i + 1].startswith("--")
+            value = cmd[i + 1] if takes_value else None
+            key = opt[2:]
+            if key in self._options:
+                if self._options[key] is not None:
+                    out += [opt, str(self._options[key])]
+            else:
+                out += [opt] if value is None else [opt, value]
+            i += 2 if takes_value else 1
+        present = set(out)
+        out += [a for k, v in self._options.items() if v is not None and f"--{k}" not in present for a in (f"--{k}", v)]
+        return out + self._extra_args
 
     def start(self) -> Sim:
         if self.gui:
@@ -269,11 +300,7 @@ class Sim:
             speed_mps=state.speed_mps,
             vtype=AV_SUMO_TYPE if sumo_drives else AV_TYPE,
         )
-        if sumo_drives:
-            self.k.vehicle.setMaxSpeed(AV_ID, self.sc.av.desired_speed_mps)
-        else:
-            self.k.vehicle.setSpeedMode(AV_ID, 0)
-            self.k.vehicle.setLaneChangeMode(AV_ID, 0)
+        self.take_control(AV_ID, sumo_drives=sumo_drives)
         # moveToXY right after add forces the insertion at the next step; a SUMO-driven AV
         # is handed back to SUMO's models simply by not moving it again
         self.move_av(Command(state.x_m, state.y_m, state.heading_rad, state.speed_mps, 0.0, Phase.RAMP))
@@ -324,10 +351,15 @@ class Sim:
 
     def subscribe(self, vids: list[str]) -> None:
         """Subscribe to the AV's surroundings and to the named vehicles (FV, RV)."""
+        self.subscribe_around(AV_ID, vids)
+
+    def subscribe_around(self, vid: str, others: Sequence[str] = ()) -> None:
+        """Subscribe to a controlled vehicle's surroundings (within ``run.sensing_range_m``), to
+        the vehicle itself and to the named ``others``; the results are available at once."""
         r = self.sc.run.sensing_range_m
-        self.k.vehicle.subscribeContext(AV_ID, self._c.CMD_GET_VEHICLE_VARIABLE, r, self._vars)
-        for vid in [AV_ID, *vids]:
-            self.k.vehicle.subscribe(vid, self._vars)
+        self.k.vehicle.subscribeContext(vid, self._c.CMD_GET_VEHICLE_VARIABLE, r, self._vars)
+        for v in [vid, *others]:
+            self.k.vehicle.subscribe(v, self._vars)
 
     def present(self) -> set[str]:
         return set(self.k.vehicle.getIDList())
@@ -363,10 +395,14 @@ class Sim:
         return self._neighbour(vid, vals)
 
     def read_av(self) -> Neighbour | None:
-        """The AV after the last step, with its speed and acceleration as SUMO reports
-        them now: subscriptions (and FCD) are taken at the end of the step, before
-        :meth:`report_av_speed` corrects the displacement-derived speed."""
-        av = self.read(AV_ID)
+        """The AV after the last step (see :meth:`read_controlled`)."""
+        return self.read_controlled(AV_ID)
+
+    def read_controlled(self, vid: str) -> Neighbour | None:
+        """A controlled vehicle after the last step, with its speed and acceleration as SUMO
+        reports them now: subscriptions (and FCD) are taken at the end of the step, before
+        :meth:`report_vehicle_speed` corrects the displacement-derived speed."""
+        av = self.read(vid)
         if av is None:
             return None
         st = av.state
@@ -374,31 +410,67 @@ class Sim:
             x_m=st.x_m,
             y_m=st.y_m,
             heading_rad=st.heading_rad,
-            speed_mps=float(self.k.vehicle.getSpeed(AV_ID)),
-            accel_mps2=float(self.k.vehicle.getAcceleration(AV_ID)),
+            speed_mps=float(self.k.vehicle.getSpeed(vid)),
+            accel_mps2=float(self.k.vehicle.getAcceleration(vid)),
         )
-        return Neighbour(vid=AV_ID, lane=av.lane, state=fresh, length_m=av.length_m, width_m=av.width_m)
+        return Neighbour(vid=vid, lane=av.lane, state=fresh, length_m=av.length_m, width_m=av.width_m)
 
     def surroundings(self) -> tuple[Neighbour, ...]:
-        ctx = self.k.vehicle.getContextSubscriptionResults(AV_ID) or {}
-        return tuple(self._neighbour(vid, vals) for vid, vals in sorted(ctx.items()) if vid != AV_ID)
+        return self.surroundings_of(AV_ID)
+
+    def surroundings_of(self, vid: str) -> tuple[Neighbour, ...]:
+        """Every vehicle within the sensing range of ``vid`` (subscribed by :meth:`subscribe_around`)."""
+        ctx = self.k.vehicle.getContextSubscriptionResults(vid) or {}
+        return tuple(self._neighbour(v, vals) for v, vals in sorted(ctx.items()) if v != vid)
 
     def move_av(self, cmd: Command) -> None:
-        self.place(AV_ID, cmd.x_m, cmd.y_m, angle_deg=heading_to_sumo_angle(cmd.heading_rad))
-        self._pending_speed = (cmd.speed_mps, cmd.accel_mps2)
+        self.move_vehicle(AV_ID, cmd)
+
+    def move_vehicle(self, vid: str, cmd: Command) -> None:
+        """Put a controlled vehicle where ``cmd`` says (moveToXY); its speed is reported after the step."""
+        self.place(vid, cmd.x_m, cmd.y_m, angle_deg=heading_to_sumo_angle(cmd.heading_rad))
+        self._pending[vid] = (cmd.speed_mps, cmd.accel_mps2)
 
     def report_av_speed(self) -> None:
         """After the step: make SUMO report the commanded speed (its own is derived from the
         displacement along the route and ignores the lateral part)."""
-        self.report_speed(AV_ID, *self._pending_speed)
+        self.report_vehicle_speed(AV_ID)
+
+    def report_vehicle_speed(self, vid: str) -> None:
+        """After the step: the speed and acceleration commanded by the last :meth:`move_vehicle`."""
+        self.report_speed(vid, *self._pending.pop(vid))
 
     def av_collisions(self) -> list[tuple[str, str, str]]:
         """SUMO's collisions this step involving the AV: (collider, victim, type)."""
+        return self.collisions_involving({AV_ID})
+
+    def collisions_involving(self, vids: set[str]) -> list[tuple[str, str, str]]:
+        """SUMO's collisions this step involving any of ``vids``: (collider, victim, type)."""
         out = []
         for col in self.k.simulation.getCollisions():
-            if AV_ID in (col.collider, col.victim):
+            if col.collider in vids or col.victim in vids:
                 out.append((col.collider, col.victim, col.type))
         return out
+
+    # -- vehicles SUMO inserts from flows (the traffic experiment's fleet) ----------------------
+    def take_control(self, vid: str, *, sumo_drives: bool) -> None:
+        """Detach an externally driven vehicle from SUMO's models (speed mode 0, lane-change
+        mode 0: docs/sumo-notes.md); a SUMO-driven one gets the AV's desired speed as its maximum."""
+        if sumo_drives:
+            self.k.vehicle.setMaxSpeed(vid, self.sc.av.desired_speed_mps)
+        else:
+            self.k.vehicle.setSpeedMode(vid, 0)
+            self.k.vehicle.setLaneChangeMode(vid, 0)
+
+    def release(self, vid: str) -> None:
+        """Hand a controlled vehicle back to SUMO's car following (default speed and lane-change modes)."""
+        self._pending.pop(vid, None)
+        self.k.vehicle.setSpeedMode(vid, 31)
+        self.k.vehicle.setLaneChangeMode(vid, 1621)
+
+    def departed(self) -> list[str]:
+        """Vehicles SUMO inserted during the last step."""
+        return list(self.k.simulation.getDepartedIDList())
 
     # -- sumo-gui: the view and shapes (gui.overlay), FCD playback (gui.fcd_play) -------
     def set_view(self, x0_m: float, y0_m: float, x1_m: float, y1_m: float) -> None:

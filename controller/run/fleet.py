@@ -1,0 +1,247 @@
+"""The traffic experiment: a fleet of controlled AVs in real flows, measured by SUMO (docs/traffic.md).
+
+SUMO inserts every vehicle from the flows of :mod:`controller.sumo.traffic_demand`; each AV
+(``av.0``, ``av.1``, ...) is taken over after the step that inserted it and gets its own
+method instance and :class:`~controller.run.contacts.ContactJudge`. Every step, for every AV
+in insertion order: its :class:`~controller.domain.state.Snapshot` (``fv``/``rv`` None, every
+vehicle in its sensing range as a neighbour, the other AVs included), one row of
+``steps.parquet`` (:func:`controller.run.loop.step_row` and ``av_id``), its method's command;
+then one SUMO step for all. An AV whose next step would leave the road is handed back to SUMO
+(as the paper's run ends there). The run ends ``run.measure_s`` after the warm-up.
+
+The run directory holds what a paper run has, with ``steps``, ``events`` and ``contacts`` of
+every AV (an ``av_id`` column), plus ``avs.parquet`` (one row per AV), SUMO's measurements
+(:mod:`controller.sumo.measure`) and ``step_timing.parquet`` (controller and SUMO wall time per
+step, the only file that differs between identical runs).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from controller.config import Scenario
+from controller.domain.state import Lane
+from controller.errors import InputError
+from controller.files import write_json_atomic
+from controller.methods.base import Method
+from controller.methods.registry import METHODS, make_method
+from controller.run import rundir
+from controller.run.contacts import Contact, ContactJudge
+from controller.run.loop import step_row, vehicle_snapshot
+from controller.run.perturbations import enabled_perturbations, perturbation_summary_fields
+from controller.run.spec import RunSpec
+from controller.run.steplog import RunLog
+from controller.run.summary import RunSummary, SumoCollision, Timing, av_measures
+from controller.run.sumo_setup import sumo_options
+from controller.run.traffic_summary import aggregate_avs, traffic_measures
+from controller.sumo.measure import device_options, loops, write_additional
+from controller.sumo.net_layout import check_road, merge_layout
+from controller.sumo.sim import Sim, SimOutputs
+from controller.sumo.traffic_demand import AV_PREFIX, write_traffic_routes
+
+AVS = "avs.parquet"
+STEP_TIMING = "step_timing.parquet"
+
+
+def check_traffic(sc: Scenario) -> None:
+    """What a traffic run needs of the scenario and its net, before anything is written."""
+    if enabled_perturbations(sc):
+        raise InputError("hostile: the perturbations of the paper experiment are not available in the traffic one")
+    layout = merge_layout(sc)
+    check_road(sc, layout)
+    loops(sc, layout)  # each on its lane
+
+
+@dataclass
+class FleetAV:
+    """One controlled vehicle of the fleet."""
+
+    vid: str
+    method: Method
+    judge: ContactJudge
+    t0_s: float  # SUMO time its control began (the step after its insertion)
+    cmd_speed: float
+    contacts: list[Contact] = field(default_factory=list)
+    sumo_collisions: list[SumoCollision] = field(default_factory=list)
+    end_reason: str = "run_end"  # "road_end": handed back to SUMO at the road end; "left": gone from the net
+    end_s: float = math.nan
+
+
+@dataclass
+class FleetRecording:
+    log: RunLog = field(default_factory=RunLog)
+    avs: dict[str, FleetAV] = field(default_factory=dict)  # in insertion order
+    active: list[str] = field(default_factory=list)
+    timing_rows: list[tuple[float, int, int, int]] = field(default_factory=list)  # time, AVs acting, ns, ns
+
+    def adopt(self, sim: Sim, sc: Scenario, spec: RunSpec, vid: str) -> None:
+        method = make_method(spec.method, sc)
+        sim.take_control(vid, sumo_drives=method.sumo_drives)
+        sim.subscribe_around(vid)
+        state = sim.read_controlled(vid)
+        if state is None:  # inserted and gone within one step: nothing to control
+            return
+        method.start(state.state)
+        judge = ContactJudge(
+            length_m=sc.vehicle.length_m, width_m=sc.vehicle.width_m, cut_in_window_s=sc.safety.cut_in_window_s
+        )
+        speed = math.nan if method.sumo_drives else state.state.speed_mps
+        self.avs[vid] = FleetAV(vid, method, judge, sim.time_s, speed)
+        self.active.append(vid)
+
+    def finish(self, av: FleetAV, reason: str, time_s: float) -> None:
+        av.end_reason, av.end_s = reason, time_s
+        self.active.remove(av.vid)
+
+
+def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> None:
+    """From t = 0 to the end of the measurement window: adopt new AVs, read, record, act, step."""
+    t_end = sc.run.warmup_s + sc.run.measure_s
+    road_end = sc.road.main_length_m - 0.5
+    dt = sc.run.step_s
+    while True:
+        for vid in sim.departed():
+            if vid.startswith(AV_PREFIX):
+                rec.adopt(sim, sc, spec, vid)
+        last = sim.time_s >= t_end - 1e-9
+        moved, acting, ctrl_ns = [], 0, 0
+        for vid in list(rec.active):
+            av = rec.avs[vid]
+            snap = vehicle_snapshot(sim, vid, av.t0_s, sc)
+            if snap is None:
+                rec.finish(av, "left", sim.time_s)
+                continue
+            hits, new_contacts = av.judge.update(snap.t_rel_s, snap.av, snap.neighbours)
+            av.contacts.extend(new_contacts)
+            rec.log.append({"av_id": vid, **step_row(snap, av.method, av.cmd_speed, hits)})
+            if snap.av.x_m + snap.av.speed_mps * dt >= road_end:  # the next step would leave the road
+                sim.release(vid)
+                rec.finish(av, "road_end", sim.time_s)
+                continue
+            if last:
+                continue
+            c0 = time.perf_counter_ns()
+            cmd = av.method.act(snap)
+            ctrl_ns += time.perf_counter_ns() - c0
+            acting += 1
+            if cmd is not None:
+                sim.move_vehicle(vid, cmd)
+                av.cmd_speed = cmd.speed_mps
+                moved.append(vid)
+        if last:
+            return
+        s0 = time.perf_counter_ns()
+        sim.step()
+        for vid in moved:
+            sim.report_vehicle_speed(vid)
+        if rec.active:
+            for collider, victim, kind in sim.collisions_involving(set(rec.active)):
+                for vid in {collider, victim} & set(rec.active):
+                    av = rec.avs[vid]
+                    av.sumo_collisions.append(SumoCollision(round(sim.time_s - av.t0_s, 6), collider, victim, kind))
+        rec.timing_rows.append((sim.time_s, acting, ctrl_ns, time.perf_counter_ns() - s0))
+
+
+def execute_traffic_run(
+    sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False, delay_ms: float = 0.0
+) -> dict[str, Any]:
+    """Run one traffic simulation into ``run_dir`` (which must exist) and return its summary."""
+    check_traffic(sc)
+    layout = merge_layout(sc)
+    run_dir = Path(run_dir)
+    _, demand = rundir.write_inputs(sc, run_dir)
+    routes = write_traffic_routes(sc, layout, demand, sumo_drives=METHODS[spec.method].sumo_drives)
+    additional = write_additional(sc, layout, run_dir)
+    replace, extra = sumo_options(sc, run_dir, own_additional=(additional,), replace=device_options(sc))
+    rec = FleetRecording()
+    wall0 = time.perf_counter()
+    sim = Sim(
+        sc,
+        routes=routes,
+        outputs=SimOutputs.in_dir(run_dir),
+        seed=spec.seed,
+        backend=spec.backend,
+        gui=gui,
+        delay_ms=delay_ms,
+    ).set_options(replace, extra)
+    with sim:
+        fleet_loop(sim, sc, spec, rec)
+    return write_traffic_results(sc, spec, run_dir, rec, wall_s=time.perf_counter() - wall0)
+
+
+def _per_av(sc: Scenario, spec: RunSpec, rec: FleetRecording, steps: pd.DataFrame) -> pd.DataFrame:
+    """``avs.parquet``: one row per AV, the per-vehicle fields of the run summary and its times."""
+    w0, w1 = sc.run.warmup_s, sc.run.warmup_s + sc.run.measure_s
+    rows = []
+    by_av = dict(tuple(steps.groupby("av_id", sort=False))) if len(steps) else {}
+    for vid, av in rec.avs.items():
+        own = by_av.get(vid)
+        if own is None:
+            continue
+        fields = av_measures(
+            sc,
+            own,
+            vid=vid,
+            decision_time_s=av.method.decision_time_s,
+            event_kinds=[e.kind for e in av.method.events],
+            contacts=av.contacts,
+            sumo_collisions=av.sumo_collisions,
+        )
+        last = own.iloc[-1]
+        rows.append(
+            {
+                "av_id": vid,
+                "method": spec.method,
+                "control_start_s": av.t0_s,
+                "control_end_s": av.end_s if math.isfinite(av.end_s) else float(last["time_s"]),
+                "in_window": bool(w0 - 1e-9 <= av.t0_s < w1),
+                "end_reason": av.end_reason,
+                "steps": len(own),
+                "end_x_m": float(last["av_x_m"]),
+                "on_ramp_at_end": bool(av.end_reason == "run_end" and last["av_lane"] == Lane.RAMP),
+                **{k: ",".join(v) if isinstance(v, list) else v for k, v in fields.items()},
+            }
+        )
+    return pd.DataFrame.from_records(rows, columns=None if rows else ["av_id", "method"])
+
+
+def write_traffic_results(
+    sc: Scenario, spec: RunSpec, run_dir: Path, rec: FleetRecording, *, wall_s: float
+) -> dict[str, Any]:
+    steps = rec.log.write(run_dir / rundir.STEPS)
+    events = pd.DataFrame(
+        [{"av_id": vid, **e.__dict__} for vid, av in rec.avs.items() for e in av.method.events],
+        columns=["av_id", "t_rel_s", "kind", "detail"],
+    )
+    rundir.write_table(run_dir, "events", events)
+    contacts = pd.DataFrame(
+        [{"av_id": v, **c.__dict__, "av_at_fault": c.av_at_fault} for v, av in rec.avs.items() for c in av.contacts],
+        columns=["av_id", "t_rel_s", "other", "kind", "av_at_fault"],
+    )
+    rundir.write_table(run_dir, "contacts", contacts)
+    avs = _per_av(sc, spec, rec, steps)
+    avs.to_parquet(run_dir / AVS, index=False)
+    timing_table = pd.DataFrame(rec.timing_rows, columns=["time_s", "avs_acting", "controller_ns", "sumo_ns"])
+    timing_table.to_parquet(run_dir / STEP_TIMING, index=False)
+    acting = timing_table[timing_table["avs_acting"] > 0]["controller_ns"].to_numpy()
+    timing = Timing(
+        wall_s=wall_s,
+        sumo_s=float(timing_table["sumo_ns"].sum()) * 1e-9,
+        controller_s=float(timing_table["controller_ns"].sum()) * 1e-9,
+        controller_median_us=float(np.median(acting)) * 1e-3 if acting.size else 0.0,
+        controller_p95_us=float(np.percentile(acting, 95)) * 1e-3 if acting.size else 0.0,
+        steps=len(timing_table),
+    )
+    summary: RunSummary = aggregate_avs(
+        sc, spec, avs, timing=timing, measures=traffic_measures(sc, SimOutputs.in_dir(run_dir), run_dir)
+    )
+    data = summary.to_dict(perturbation_summary_fields())
+    write_json_atomic(run_dir / rundir.SUMMARY, data)
+    return data

@@ -1,0 +1,154 @@
+"""A traffic run's summary: the fleet's per-AV fields combined, and the road's measures from SUMO's
+own outputs (docs/traffic.md has every definition)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pandas as pd
+
+from controller import __version__
+from controller.config import Scenario
+from controller.domain.state import Lane
+from controller.run.spec import RunSpec
+from controller.run.summary import RunSummary, Timing
+from controller.sumo.measure import (
+    EDGEDATA_FILE,
+    EMISSIONS_FILE,
+    LOOPS_FILE,
+    read_detector,
+    read_meandata,
+    read_ssm,
+    read_trips,
+)
+from controller.sumo.sim import SimOutputs
+from controller.sumo.tools import sumo_version
+from controller.sumo.traffic_demand import FLOW_ORIGIN, flow_of
+
+EPS_S = 1e-6
+
+# how each per-AV field of avs.parquet becomes the run's: over the AVs of the run
+AGGREGATE = {
+    "merged": "all",  # every AV merged (true when there were none)
+    "stopped_on_ramp": "any",
+    "collisions": "sum",  # a collision between two AVs counts for each
+    "sumo_collisions": "sum",
+    "project_collisions": "sum",
+    "av_caused_collisions": "sum",
+    "other_caused_collisions": "sum",
+    "sumo_av_collider": "sum",
+    "aborts": "sum",
+    "replans": "sum",
+    "commits": "sum",
+    "av_ttc_conflicts": "sum",
+    "decision_time_s": "mean",
+    "lane_change_start_s": "mean",
+    "lane_change_end_s": "mean",
+    "lane_change_duration_s": "mean",
+    "merge_x_m": "mean",
+    "mean_speed_mps": "mean",
+    "std_speed_mps": "mean",
+    "ramp_stop_x_m": "mean",
+    "min_ttc_s": "min",
+    "ramp_overrun_m": "max",
+}
+EMPTY = {"all": True, "any": False, "sum": 0, "mean": math.nan, "min": math.inf, "max": 0.0}
+
+
+def _combine(values: pd.Series, how: str) -> Any:
+    v = values.dropna()
+    if how in ("mean", "min", "max"):
+        v = v[v.abs() != math.inf] if how == "mean" else v
+    if v.empty:
+        return EMPTY[how]
+    if how == "all":
+        return bool(v.astype(bool).all())
+    if how == "any":
+        return bool(v.astype(bool).any())
+    if how == "sum":
+        return int(v.sum())
+    return float(getattr(v, how)())
+
+
+def _listed(avs: pd.DataFrame, col: str) -> list[str]:
+    """The union of a per-AV list column (stored comma-separated)."""
+    if avs.empty:
+        return []
+    return sorted({p for text in avs[col].dropna() for p in str(text).split(",") if p})
+
+
+def aggregate_avs(
+    sc: Scenario, spec: RunSpec, avs: pd.DataFrame, *, timing: Timing, measures: dict[str, Any]
+) -> RunSummary:
+    """The run's :class:`RunSummary` from ``avs.parquet`` and :func:`traffic_measures`."""
+    fields = {k: _combine(avs[k] if k in avs else pd.Series(dtype=float), how) for k, how in AGGREGATE.items()}
+    worst = avs.sort_values("min_ttc_s").iloc[0] if not avs.empty and math.isfinite(fields["min_ttc_s"]) else None
+
+    def count(col: str) -> int:
+        return int(avs[col].astype(bool).to_numpy().sum()) if not avs.empty else 0
+
+    return RunSummary(
+        status="ok",
+        method=spec.method,
+        seed=spec.seed,
+        distance_m=spec.distance_m,
+        backend=spec.backend,
+        fv_id="",
+        rv_id="",
+        collision_partners=_listed(avs, "collision_partners"),
+        min_ttc_fv_s=math.inf,
+        ttc_fv_at_lane_change_start_s=math.nan,
+        end_reason="window_end",
+        duration_s=sc.run.warmup_s + sc.run.measure_s,
+        sumo_version=sumo_version(),
+        package_version=__version__,
+        scenario=sc.name,
+        scenario_sha256=sc.sha256(),
+        min_ttc_rv_s=math.inf,
+        min_ttc_partner="" if worst is None else f"{worst['av_id']}/{worst['min_ttc_partner']}",
+        contact_kinds=_listed(avs, "contact_kinds"),
+        ramp_stop_room_m=sc.road.ramp_length_m - fields["ramp_stop_x_m"],
+        timing=timing,
+        experiment="traffic",
+        av_count=len(avs),
+        av_merged=count("merged"),
+        av_ramp_stops=count("stopped_on_ramp"),
+        av_on_ramp_at_end=count("on_ramp_at_end"),
+        **fields,
+        **measures,
+    )
+
+
+def _in_window(frame: pd.DataFrame, sc: Scenario) -> pd.DataFrame:
+    """Bins of a detector or edge output that lie in the measurement window."""
+    w0, w1 = sc.run.warmup_s, sc.run.warmup_s + sc.run.measure_s
+    return frame[(frame["begin"] >= w0 - EPS_S) & (frame["end"] <= w1 + EPS_S)]
+
+
+def traffic_measures(sc: Scenario, outputs: SimOutputs, run_dir: Any) -> dict[str, Any]:
+    """Throughput, inflow, delays by origin, CO2 per km and SSM conflicts over the window."""
+    w0, w1 = sc.run.warmup_s, sc.run.warmup_s + sc.run.measure_s
+    per_h = 3600.0 / sc.run.measure_s
+    passed = _in_window(read_detector(run_dir / LOOPS_FILE), sc).groupby("id")["nVehContrib"].sum()
+    edges = _in_window(read_meandata(run_dir / EDGEDATA_FILE), sc)
+    emissions = _in_window(read_meandata(run_dir / EMISSIONS_FILE), sc)
+    trips = read_trips(outputs.tripinfo)
+    trips = trips[(trips["arrival"] > w0 + EPS_S) & (trips["arrival"] <= w1 + EPS_S)]
+    origin = trips["id"].map(flow_of).map(FLOW_ORIGIN)
+    main, ramp = trips[origin == Lane.MAIN], trips[origin == Lane.RAMP]
+    ssm = read_ssm(outputs.ssm)
+    distance_m = float(edges["distance"].sum()) if len(edges) else 0.0
+    return {
+        "measure_s": sc.run.measure_s,
+        "inflow_veh_per_h": float(edges["departed"].sum()) * per_h if len(edges) else 0.0,
+        "throughput_veh_per_h": float(passed.get("downstream", 0.0)) * per_h,
+        "main_delay_s_per_veh": float(main["timeLoss"].mean()) if len(main) else math.nan,
+        "ramp_delay_s_per_veh": float(ramp["timeLoss"].mean()) if len(ramp) else math.nan,
+        "main_trips": len(main),
+        "ramp_trips": len(ramp),
+        "co2_g_per_km": float(emissions["CO2_abs"].sum()) / distance_m if distance_m > 0 else math.nan,
+        "ssm_conflicts": int(
+            ((ssm["min_ttc_s"] < sc.measure.ttc_conflict_s) & (ssm["begin_s"] >= w0) & (ssm["begin_s"] < w1)).sum()
+        ),
+    }
