@@ -50,9 +50,23 @@ def _cmd_run(a: argparse.Namespace) -> int:
         "mean_speed_mps",
         "min_ttc_fv_s",
     )
+    if sc.experiment == "traffic":
+        keys = (*keys[:5], *TRAFFIC_KEYS)
     print(json.dumps(jsonable({k: summary.get(k) for k in keys})))
     print(f"run directory: {out}")
     return 0
+
+
+TRAFFIC_KEYS = (
+    "av_count",
+    "av_merged",
+    "av_caused_collisions",
+    "inflow_veh_per_h",
+    "throughput_veh_per_h",
+    "main_delay_s_per_veh",
+    "ramp_delay_s_per_veh",
+    "co2_g_per_km",
+)
 
 
 def _cmd_net(a: argparse.Namespace) -> int:

@@ -31,6 +31,7 @@ from controller.run.placement import place_vehicles
 from controller.run.spec import RunSpec, validate_spec
 from controller.run.steplog import RunLog
 from controller.run.summary import RunSummary, SumoCollision, Timing, summarise
+from controller.run.sumo_setup import sumo_options
 from controller.sumo.demand import write_routes
 from controller.sumo.sim import Sim, SimOutputs
 
@@ -196,7 +197,7 @@ def execute_run(
         backend=spec.backend,
         gui=gui,
         delay_ms=delay_ms,
-    ) as sim:
+    ).set_options(*sumo_options(sc, run_dir)) as sim:
         sim.run_until(sc.run.warmup_s)
         start, notes = place_vehicles(sim, sc, spec, perturbations, sumo_drives=method.sumo_drives)
         t0 = sim.time_s

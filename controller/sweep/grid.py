@@ -89,9 +89,13 @@ def axis_suffix(axis_values: tuple[tuple[str, Any], ...]) -> str:
     return f"_axes-{digest}"
 
 
-def run_id(method: str, distance_m: float, seed: int, axis_values: tuple[tuple[str, Any], ...]) -> str:
-    """E.g. ``sumo_d-15.0_s3`` or ``proposed_d+02.0_s0_decision.threshold_s=0.2``."""
-    return f"{method}_d{_format_distance(distance_m)}_s{seed}{axis_suffix(axis_values)}"
+def run_id(
+    method: str, distance_m: float, seed: int, axis_values: tuple[tuple[str, Any], ...], *, with_distance: bool = True
+) -> str:
+    """E.g. ``sumo_d-15.0_s3`` or ``proposed_d+02.0_s0_decision.threshold_s=0.2``; without the
+    distance (the traffic experiment) ``proposed_s0_fleet.av_share=0.2``."""
+    distance = f"_d{_format_distance(distance_m)}" if with_distance else ""
+    return f"{method}{distance}_s{seed}{axis_suffix(axis_values)}"
 
 
 def _dotted_get(raw: dict[str, Any], key: str) -> Any:
@@ -139,6 +143,9 @@ def build_grid(sc: Scenario) -> Grid:
     """All points of ``sc.sweep``; bad or duplicate values raise InputError naming the key."""
     sw = sc.sweep
     distances = tuple(d + 0.0 for d in sw.distances_m)  # + 0.0 turns -0.0 into 0.0
+    paper = sc.experiment == "paper"
+    if not paper:
+        distances = (0.0,)  # the traffic experiment's AVs come from a flow: no initial distance
     _unique("sweep.distances_m", distances)
     _unique("sweep.methods", sw.methods)
     for m in sw.methods:
@@ -158,7 +165,9 @@ def build_grid(sc: Scenario) -> Grid:
                     validate_spec(applied[combo], RunSpec(distance_m=d, seed=seeds[0], method=method))
                 except InputError as exc:  # e.g. an av.start_x_m axis moves the FV off the road
                     raise InputError(f"sweep: {exc} (with {dict(combo)})") from None
-                points.extend(GridPoint(run_id(method, d, s, combo), method, d, s, combo) for s in seeds)
+                points.extend(
+                    GridPoint(run_id(method, d, s, combo, with_distance=paper), method, d, s, combo) for s in seeds
+                )
     ids = [p.run_id for p in points]
     if len(set(ids)) != len(ids):  # cannot happen with the formats above; guards resume against aliasing
         raise InputError("sweep: two grid points map to the same run id")
