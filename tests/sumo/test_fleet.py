@@ -175,9 +175,7 @@ def test_delay_by_origin_is_the_tripinfo_time_loss(runs: dict[str, Path]) -> Non
 
 
 def test_co2_per_km_from_sumos_edge_measures(runs: dict[str, Path]) -> None:
-    co2_mg = sum(
-        float(e.get("CO2_abs")) for e in ET.parse(runs["a"] / "edge_emissions.xml").getroot().iter("edge")
-    )
+    co2_mg = sum(float(e.get("CO2_abs")) for e in ET.parse(runs["a"] / "edge_emissions.xml").getroot().iter("edge"))
     dist_m = sum(float(e.get("distance")) for e in ET.parse(runs["a"] / "edgedata.xml").getroot().iter("edge"))
     s = _summary(runs["a"])
     assert s["co2_g_per_km"] == pytest.approx(co2_mg / dist_m)
