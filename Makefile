@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results/paper
 
-.PHONY: install run test lint test-fast net stress bench sysdeps clean
+.PHONY: install run test lint test-fast net stress bench sysdeps clean traffic lab
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -29,6 +29,17 @@ run: install
 	$(BIN)/rampctl figures $(RESULTS)
 
 # ruff (lint and format) and mypy (strict on controller/domain and controller/planning)
+# the traffic study (docs/traffic.md): main flows x AV shares x methods x seeds, figures, report, notebook
+TRAFFIC ?= results/traffic
+traffic: install
+	$(BIN)/rampctl sweep scenarios/traffic.toml --out $(TRAFFIC) --resume || [ $$? -eq 1 ]
+	$(BIN)/rampctl figures $(TRAFFIC) --notebooks
+
+# JupyterLab on analysis/notebooks (jupyterlab is installed on first use); RAMP_SWEEP_DIR picks the sweep
+lab: install
+	@$(BIN)/python -c "import jupyterlab" 2>/dev/null || $(BIN)/pip install --quiet -e '.[lab]'
+	cd analysis/notebooks && RAMP_SWEEP_DIR="$${RAMP_SWEEP_DIR:-$(abspath $(RESULTS))}" $(abspath $(BIN))/jupyter lab
+
 lint: install
 	$(BIN)/ruff check controller analysis benchmarks tests
 	$(BIN)/ruff format --check controller analysis benchmarks tests

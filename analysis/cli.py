@@ -34,17 +34,17 @@ def _cmd_figures(a: argparse.Namespace) -> int:
     if not a.no_report:
         print(f"report: {write_report(data, notes)}")
     if a.notebooks:
-        return _run_notebooks(data.root)
+        return _run_notebooks(data.root, data.experiment)
     return 0
 
 
-def _run_notebooks(sweep_dir: Path) -> int:
+def _run_notebooks(sweep_dir: Path, experiment: str) -> int:
     try:
         from analysis.notebook_exec import NotebookError, run_all
     except ImportError:
         raise InputError("--notebooks: needs nbclient, nbformat and ipykernel (pip install -e '.[test]')") from None
     try:
-        paths = run_all(sweep_dir, sweep_dir / "notebooks")
+        paths = run_all(sweep_dir, sweep_dir / "notebooks", experiment=experiment)
     except NotebookError as exc:
         print(f"rampctl figures: notebook failed: {exc}", file=sys.stderr)
         return 1

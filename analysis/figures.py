@@ -1,4 +1,5 @@
-"""Every figure of ``rampctl figures``: the paper's Figs 2-9 and two on the traffic behind.
+"""Every figure of ``rampctl figures``: the paper's Figs 2-9 and two on the traffic behind; for a
+traffic-experiment sweep, the traffic study's figures (:mod:`analysis.figures_fleet`).
 
 Each figure function takes a :class:`~analysis.load.SweepData` and returns a
 :class:`~matplotlib.figure.Figure`, or raises :class:`~analysis.load.MissingData` when the
@@ -15,6 +16,12 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from analysis.figures_baselines import fig4_trajectories_curvature, fig5_mean_curvature
+from analysis.figures_fleet import (
+    fig_traffic_conflicts,
+    fig_traffic_delay,
+    fig_traffic_speed_field,
+    fig_traffic_throughput,
+)
 from analysis.figures_planner import fig2_trajectory, fig3_loss_landscapes
 from analysis.figures_sweep import fig6_decision_times, fig7_ttc_from_start, fig8_ttc_from_lane_change, fig9_mean_speed
 from analysis.figures_traffic import fig10_time_space, fig11_traffic_behind
@@ -28,6 +35,7 @@ class FigureSpec:
     name: str  # file stem in figures/
     title: str
     draw: Callable[[SweepData], Figure]
+    experiment: str = "paper"  # the sweeps it is drawn for (SweepData.experiment)
 
 
 FIGURES = (
@@ -53,6 +61,17 @@ FIGURES = (
         "Delay and braking of the vehicles behind the AV (not in the paper)",
         fig11_traffic_behind,
     ),
+    FigureSpec("traffic_delay", "Delay of main-lane and ramp vehicles against main flow", fig_traffic_delay, "traffic"),
+    FigureSpec("traffic_throughput", "Throughput against main flow and inflow", fig_traffic_throughput, "traffic"),
+    FigureSpec(
+        "traffic_speed_field",
+        "Time-space speed field of the merge area, one run per group",
+        fig_traffic_speed_field,
+        "traffic",
+    ),
+    FigureSpec(
+        "traffic_conflicts", "Conflicts (TTC) and collisions against main flow", fig_traffic_conflicts, "traffic"
+    ),
 )
 
 
@@ -62,6 +81,8 @@ def draw_figure(name: str, data: SweepData) -> Figure:
     spec = next((f for f in FIGURES if f.name == name), None)
     if spec is None:
         raise KeyError(f"unknown figure {name!r} (known: {', '.join(f.name for f in FIGURES)})")
+    if spec.experiment != data.experiment:
+        raise MissingData(f"a figure of the {spec.experiment} experiment; this sweep is of the {data.experiment} one")
     with styled():
         return spec.draw(data)
 
@@ -73,7 +94,7 @@ def write_figures(
     out = Path(out_dir) if out_dir is not None else data.root / "figures"
     notes = []
     for spec in FIGURES:
-        if only and spec.name not in only:
+        if only and spec.name not in only or spec.experiment != data.experiment:
             continue
         with styled():
             try:

@@ -103,6 +103,16 @@ class SweepData:
         return self.runs[self.runs["ok"]]
 
     @property
+    def experiment(self) -> str:
+        """``paper`` (one AV at a relative distance) or ``traffic`` (a fleet in flows: docs/traffic.md)."""
+        return str(self.manifest.get("scenario", {}).get("experiment", "paper"))
+
+    @property
+    def axes(self) -> list[str]:
+        """The sweep's extra axes (``sweep.axes`` keys), as columns of ``runs``."""
+        return [k for k in self.manifest.get("grid", {}).get("axes", {}) if k in self.runs.columns]
+
+    @property
     def methods(self) -> list[str]:
         """Methods in the grid's order (proposed first in the paper's scenario)."""
         grid = self.manifest.get("grid", {}).get("methods") or []
@@ -148,7 +158,11 @@ class SweepData:
 
     @cached_property
     def clocks(self) -> pd.Series:
-        """SUMO time (s) at which each run's AV started, by run_id: t_rel_s = time_s - clock."""
+        """SUMO time (s) at which each run's AV started, by run_id: t_rel_s = time_s - clock.
+        In the traffic experiment: the start of the measurement window (the end of the warm-up)."""
+        if self.experiment == "traffic":
+            warmup = float(self.manifest.get("scenario", {}).get("run", {}).get("warmup_s", RunConfig().warmup_s))
+            return pd.Series(warmup, index=self.ok_runs["run_id"].to_numpy(), dtype=float)
         return pd.Series(
             {rid: av_start_sumo_time_s(self.run_dir(rid), self.layout.step_s) for rid in self.ok_runs["run_id"]},
             dtype=float,
@@ -182,6 +196,43 @@ class SweepData:
     def collisions(self) -> pd.DataFrame:
         """Collisions SUMO detected, with ``t_rel_s``."""
         return self._sumo("collisions", {"time_s": "t_rel_s"})
+
+    # -- the traffic experiment (docs/traffic.md) ----------------------------------------------
+    @cached_property
+    def avs(self) -> pd.DataFrame:
+        """Every complete traffic run's ``avs.parquet``: one row per controlled AV."""
+        return self._concat(lambda d: _read_parquet(d / "avs.parquet"))
+
+    @cached_property
+    def loops(self) -> pd.DataFrame:
+        """SUMO's induction loops (E1), one row per loop and bin, SUMO's attribute names."""
+        return self._sumo("loops", {"begin": "begin_rel_s"})
+
+    @cached_property
+    def e2(self) -> pd.DataFrame:
+        """SUMO's lane-area detectors (E2) over the merge zone, one row per detector and bin."""
+        return self._sumo("e2", {"begin": "begin_rel_s"})
+
+    @cached_property
+    def edgedata(self) -> pd.DataFrame:
+        """SUMO's edge measures, one row per edge and bin of the measurement window."""
+        return self._sumo("edgedata", {"begin": "begin_rel_s"})
+
+    @cached_property
+    def lanedata(self) -> pd.DataFrame:
+        """SUMO's lane measures, one row per lane and bin of the measurement window."""
+        return self._sumo("lanedata", {"begin": "begin_rel_s"})
+
+    @cached_property
+    def edge_emissions(self) -> pd.DataFrame:
+        """SUMO's emissions per edge and bin (HBEFA, mg)."""
+        return self._sumo("edge_emissions", {"begin": "begin_rel_s"})
+
+    def run_fcd(self, run_id: str) -> pd.DataFrame:
+        """One run's FCD (a traffic run's is large: read it only for the runs you need)."""
+        file_name, reader = READERS["fcd"]
+        frame = reader(self.run_dir(run_id) / file_name)
+        return frame.assign(t_rel_s=frame["time_s"] - float(self.clocks.get(run_id, 0.0)))
 
     # -- trajectory baselines (rampctl trajectories) ---------------------------------------
     @cached_property

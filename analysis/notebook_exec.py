@@ -16,7 +16,17 @@ from nbclient import NotebookClient
 from nbclient.exceptions import CellExecutionError
 
 NOTEBOOK_DIR = Path(__file__).resolve().parent / "notebooks"
-NOTEBOOKS = ("paper_figures.ipynb", "traffic_impact.ipynb")
+# every notebook, with the experiment whose sweeps it reads (docs/traffic.md)
+NOTEBOOK_EXPERIMENTS = {
+    "paper_figures.ipynb": "paper",
+    "merge_surroundings.ipynb": "paper",
+    "traffic_impact.ipynb": "traffic",
+}
+NOTEBOOKS = tuple(NOTEBOOK_EXPERIMENTS)
+
+
+def notebooks_for(experiment: str) -> tuple[str, ...]:
+    return tuple(n for n, e in NOTEBOOK_EXPERIMENTS.items() if e == experiment)
 
 
 class NotebookError(RuntimeError):
@@ -47,11 +57,12 @@ def run_notebook(
     return nb
 
 
-def run_all(sweep_dir: Path, out_dir: Path, **kwargs: Any) -> list[Path]:
-    """Execute every notebook of :data:`NOTEBOOKS` and save the executed copies in ``out_dir``."""
+def run_all(sweep_dir: Path, out_dir: Path, *, experiment: str = "paper", **kwargs: Any) -> list[Path]:
+    """Execute the notebooks of ``experiment`` (:data:`NOTEBOOK_EXPERIMENTS`) and save the executed
+    copies in ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for name in NOTEBOOKS:
+    for name in notebooks_for(experiment):
         try:
             nb = run_notebook(NOTEBOOK_DIR / name, sweep_dir=sweep_dir, **kwargs)
         except CellExecutionError as exc:

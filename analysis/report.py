@@ -253,12 +253,17 @@ class Report:
 
 
 def build_report(data: SweepData, figures: Sequence[FigureNote] = ()) -> Report:
+    from analysis.report_traffic import build_traffic_report, paper_axes_section  # it imports this module
+
+    if data.experiment == "traffic":
+        return build_traffic_report(data, figures)
     claims = headline_claims(data.runs, data.trajectories)
     per_run = run_metrics(data)
     summary = method_summary(per_run, data.methods)
     phases = ttc_phases(data)
     lines = _header(data) + _coverage_section(data) + _claims_section(claims) + _definitions()
-    lines += _methods_section(summary, data.methods) + _ttc_section(phases) + _figures_section(figures)
+    lines += _methods_section(summary, data.methods) + _ttc_section(phases) + paper_axes_section(data)
+    lines += _figures_section(figures)
     numbers = {
         "sweep_dir": str(data.root),
         "claims": [asdict(c) for c in claims],

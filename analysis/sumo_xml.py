@@ -15,6 +15,8 @@ from typing import Any
 
 import pandas as pd
 
+from controller.sumo.measure import SSM_COLUMNS, read_detector, read_meandata, read_ssm, read_trips
+
 FCD_COLUMNS = (
     "time_s",
     "vehicle_id",
@@ -26,20 +28,6 @@ FCD_COLUMNS = (
     "lane",
     "pos_m",
     "vehicle_type",
-)
-SSM_COLUMNS = (
-    "ego",
-    "foe",
-    "begin_s",
-    "end_s",
-    "min_ttc_s",
-    "min_ttc_time_s",
-    "min_ttc_x_m",
-    "min_ttc_y_m",
-    "max_drac_mps2",
-    "max_drac_time_s",
-    "pet_s",
-    "pet_time_s",
 )
 TRIPINFO_COLUMNS = (
     "vehicle_id",
@@ -95,8 +83,33 @@ def _elements(path: Path, tag: str) -> Iterator[ET.Element]:
         return  # a killed SUMO leaves an unterminated file: keep what was complete
 
 
+TEXT_COLUMNS = frozenset(
+    {
+        "vehicle_id",
+        "vehicle_type",
+        "lane",
+        "depart_lane",
+        "arrival_lane",
+        "collision_type",
+        "collider",
+        "victim",
+        "collider_type",
+        "victim_type",
+    }
+)
+
+
+def _typed(frame: pd.DataFrame, columns: tuple[str, ...]) -> pd.DataFrame:
+    """Numbers as floats, names as text, whether or not the file had rows (an empty frame would
+    otherwise be all ``object``, and so would every sweep table concatenated with it)."""
+    frame = frame.reindex(columns=list(columns))
+    for c in columns:
+        frame[c] = frame[c].astype(object) if c in TEXT_COLUMNS else pd.to_numeric(frame[c], errors="coerce")
+    return frame.astype({c: float for c in columns if c not in TEXT_COLUMNS})
+
+
 def _frame(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> pd.DataFrame:
-    return pd.DataFrame.from_records(rows, columns=list(columns))
+    return _typed(pd.DataFrame.from_records(rows, columns=list(columns)), columns)
 
 
 def read_fcd(path: Path) -> pd.DataFrame:
@@ -129,64 +142,36 @@ def read_fcd(path: Path) -> pd.DataFrame:
     return _frame(rows, FCD_COLUMNS)
 
 
-def _xy(text: str | None) -> tuple[float, float]:
-    if not text or "," not in text:
-        return math.nan, math.nan
-    x, y = text.split(",", 1)
-    return _num(x), _num(y)
-
-
-def read_ssm(path: Path) -> pd.DataFrame:
-    """``device.ssm``: one row per conflict (minimum TTC, maximum DRAC, PET)."""
-    rows = []
-    for c in _elements(path, "conflict"):
-        ttc, drac, pet = c.find("minTTC"), c.find("maxDRAC"), c.find("PET")
-        x, y = _xy(ttc.get("position") if ttc is not None else None)
-        rows.append(
-            {
-                "ego": c.get("ego"),
-                "foe": c.get("foe"),
-                "begin_s": _num(c.get("begin")),
-                "end_s": _num(c.get("end")),
-                "min_ttc_s": _num(ttc.get("value")) if ttc is not None else math.nan,
-                "min_ttc_time_s": _num(ttc.get("time")) if ttc is not None else math.nan,
-                "min_ttc_x_m": x,
-                "min_ttc_y_m": y,
-                "max_drac_mps2": _num(drac.get("value")) if drac is not None else math.nan,
-                "max_drac_time_s": _num(drac.get("time")) if drac is not None else math.nan,
-                "pet_s": _num(pet.get("value")) if pet is not None else math.nan,
-                "pet_time_s": _num(pet.get("time")) if pet is not None else math.nan,
-            }
-        )
-    return _frame(rows, SSM_COLUMNS)
+# SUMO's attribute -> our column, for the tripinfo columns of earlier versions
+_TRIPINFO_NAMES = {
+    "id": "vehicle_id",
+    "vType": "vehicle_type",
+    "depart": "depart_s",
+    "departLane": "depart_lane",
+    "departPos": "depart_pos_m",
+    "departSpeed": "depart_speed_mps",
+    "departDelay": "depart_delay_s",
+    "arrival": "arrival_s",
+    "arrivalLane": "arrival_lane",
+    "arrivalSpeed": "arrival_speed_mps",
+    "duration": "duration_s",
+    "routeLength": "route_length_m",
+    "timeLoss": "time_loss_s",
+    "waitingTime": "waiting_time_s",
+    "waitingCount": "waiting_count",
+    "speedFactor": "speed_factor",
+}
+_EMISSION_NAMES = {"CO2_abs": "co2_mg", "fuel_abs": "fuel_mg", "NOx_abs": "nox_mg", "PMx_abs": "pmx_mg"}
 
 
 def read_tripinfo(path: Path) -> pd.DataFrame:
-    """``--tripinfo-output``: one row per vehicle that finished its trip before the run ended."""
-    rows = []
-    for e in _elements(path, "tripinfo"):
-        g = e.get
-        rows.append(
-            {
-                "vehicle_id": g("id"),
-                "vehicle_type": g("vType"),
-                "depart_s": _num(g("depart")),
-                "depart_lane": g("departLane"),
-                "depart_pos_m": _num(g("departPos")),
-                "depart_speed_mps": _num(g("departSpeed")),
-                "depart_delay_s": _num(g("departDelay")),
-                "arrival_s": _num(g("arrival")),
-                "arrival_lane": g("arrivalLane"),
-                "arrival_speed_mps": _num(g("arrivalSpeed")),
-                "duration_s": _num(g("duration")),
-                "route_length_m": _num(g("routeLength")),
-                "time_loss_s": _num(g("timeLoss")),
-                "waiting_time_s": _num(g("waitingTime")),
-                "waiting_count": _num(g("waitingCount")),
-                "speed_factor": _num(g("speedFactor")),
-            }
-        )
-    return _frame(rows, TRIPINFO_COLUMNS)
+    """``--tripinfo-output``: one row per vehicle that finished its trip before the run ended
+    (read by :func:`controller.sumo.measure.read_trips`); with the emissions device (the traffic
+    experiment) also its CO2, fuel, NOx and PMx totals in mg."""
+    trips = read_trips(path)
+    names = {**_TRIPINFO_NAMES, **{k: v for k, v in _EMISSION_NAMES.items() if k in trips}}
+    out = trips.reindex(columns=list(names)).rename(columns=names)
+    return _typed(out, TRIPINFO_COLUMNS + tuple(v for k, v in _EMISSION_NAMES.items() if k in trips))
 
 
 def read_collisions(path: Path) -> pd.DataFrame:
@@ -216,4 +201,12 @@ READERS: dict[str, tuple[str, Callable[[Path], pd.DataFrame]]] = {
     "ssm": ("ssm.xml", read_ssm),
     "tripinfo": ("tripinfo.xml", read_tripinfo),
     "collisions": ("collisions.xml", read_collisions),
+    # the traffic experiment's measurements (controller.sumo.measure), under SUMO's attribute names
+    "loops": ("loops.xml", read_detector),
+    "e2": ("e2.xml", read_detector),
+    "edgedata": ("edgedata.xml", read_meandata),
+    "lanedata": ("lanedata.xml", read_meandata),
+    "edge_emissions": ("edge_emissions.xml", read_meandata),
 }
+
+__all__ = ["READERS", "SSM_COLUMNS", "read_collisions", "read_fcd", "read_ssm", "read_tripinfo"]

@@ -38,7 +38,7 @@ def _cmd_run(a: argparse.Namespace) -> int:
     spec = RunSpec(distance_m=a.distance, seed=seed, method=a.method, backend=a.backend)
     out = Path(a.out) if a.out else Path("runs") / f"{sc.name}_{a.method}_d{a.distance:g}_s{seed}"
     summary = run_to_dir(sc, spec, out, gui=a.gui, delay_ms=a.delay)
-    keys = (
+    keys: tuple[str, ...] = (
         "method",
         "seed",
         "distance_m",

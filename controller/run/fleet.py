@@ -157,7 +157,7 @@ def execute_traffic_run(
     layout = merge_layout(sc)
     run_dir = Path(run_dir)
     _, demand = rundir.write_inputs(sc, run_dir)
-    routes = write_traffic_routes(sc, layout, demand, sumo_drives=METHODS[spec.method].sumo_drives)
+    routes = write_traffic_routes(sc, layout, demand, seed=spec.seed, sumo_drives=METHODS[spec.method].sumo_drives)
     additional = write_additional(sc, layout, run_dir)
     replace, extra = sumo_options(sc, run_dir, own_additional=(additional,), replace=device_options(sc))
     rec = FleetRecording()

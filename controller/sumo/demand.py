@@ -39,17 +39,7 @@ def _vtype(vid: str, sc: Scenario, *, extra: dict[str, str]) -> str:
     return f"    <vType {body}/>"
 
 
-def _flow(
-    fid: str,
-    lane: int,
-    veh_per_h: float,
-    sc: Scenario,
-    end_s: float,
-    *,
-    vtype: str = HUMAN_TYPE,
-    route: str = ROUTE_ID,
-    depart_speed: str = "max",
-) -> str:
+def _flow(fid: str, lane: int, veh_per_h: float, sc: Scenario, end_s: float) -> str:
     if veh_per_h <= 0:
         return f"    <!-- flow {fid}: 0 veh/h -->"
     if sc.demand.arrivals == "poisson":
@@ -57,8 +47,8 @@ def _flow(
     else:
         rate = f'vehsPerHour="{veh_per_h:.10g}"'
     return (
-        f'    <flow id="{fid}" type="{vtype}" route="{route}" begin="0" end="{end_s:g}" '
-        f'{rate} departLane="{lane}" departPos="base" departSpeed="{depart_speed}"/>'
+        f'    <flow id="{fid}" type="{HUMAN_TYPE}" route="{ROUTE_ID}" begin="0" end="{end_s:g}" '
+        f'{rate} departLane="{lane}" departPos="base" departSpeed="max"/>'
     )
 
 

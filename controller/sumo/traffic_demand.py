@@ -1,17 +1,20 @@
-"""The traffic experiment's demand (SUMO ``.rou.xml``): background flows and the fleet's flow.
+"""The traffic experiment's demand (SUMO ``.rou.xml``): the background traffic and the fleet.
 
-Three flows, from ``t = 0`` to the end of the measurement window:
+From ``t = 0`` to the end of the measurement window, arrivals at ``demand.main_veh_per_h`` on the
+main lane (vehicles ``main.0``, ``main.1``, ...) and ``demand.ramp_veh_per_h`` on the ramp lane,
+each ramp vehicle an AV with probability ``fleet.av_share`` (``av.0``, ``av.1``, ...; the others
+``ramp.0``, ...). Poisson arrivals (``demand.arrivals``) make the AVs the ramp's Poisson process
+thinned by the share: a Poisson stream of ``share x rate``, the same in distribution as two SUMO
+flows of ``share x rate`` and ``(1 - share) x rate`` with ``period="exp(...)"``.
 
-- ``main``: the main lane, ``demand.main_veh_per_h``, entering at the start of the main lane;
-- ``ramp``: human ramp vehicles, ``(1 - fleet.av_share) x demand.ramp_veh_per_h``;
-- ``av``: the fleet, ``fleet.av_share x demand.ramp_veh_per_h``, entering the ramp lane at
-  ``av.start_speed_mps``. SUMO names its vehicles ``av.0``, ``av.1``, ...
-
-With Poisson arrivals (``demand.arrivals``) the two ramp flows are the ramp's Poisson process
-thinned: the same in distribution as choosing each ramp vehicle to be an AV with probability
-``fleet.av_share``, and the run's seed decides which. Background drivers come from the vType
-distribution ``human`` (``[background]``); the AVs' types (``av``, or ``av_sumo`` for a method
-that lets SUMO drive) are those of the paper experiment (:mod:`controller.sumo.demand`).
+The arrivals are drawn here from the run's seed, in three independent streams (main arrivals,
+ramp arrivals, which ramp vehicles are AVs), and written as vehicles: so runs of one seed have the
+same arrival times whatever the share or the method, and a larger share turns more of the same ramp
+vehicles into AVs (common random numbers: differences between shares and methods are measured on
+the same traffic, docs/traffic.md). SUMO still draws each human driver's type from the vType
+distribution ``human`` (``[background]``) and desired speed; the AVs' types (``av``, or
+``av_sumo`` for a method that lets SUMO drive) are those of the paper experiment
+(:mod:`controller.sumo.demand`). AVs enter at ``av.start_speed_mps``, humans at SUMO's "max".
 """
 
 from __future__ import annotations
@@ -19,9 +22,11 @@ from __future__ import annotations
 from pathlib import Path
 from statistics import NormalDist
 
+import numpy as np
+
 from controller.config import Scenario
 from controller.domain.state import Lane
-from controller.sumo.demand import AV_SUMO_TYPE, AV_TYPE, HUMAN_TYPE, _flow, _vtype
+from controller.sumo.demand import AV_SUMO_TYPE, AV_TYPE, HUMAN_TYPE, _vtype
 from controller.sumo.net_layout import MergeLayout
 
 MAIN_FLOW, RAMP_FLOW, AV_FLOW = "main", "ramp", "av"
@@ -41,6 +46,37 @@ def _quantiles(mean: float, dev: float, n: int, lo: float) -> list[float]:
         return [mean] * n
     dist = NormalDist(mean, dev)
     return [max(lo, dist.inv_cdf((i + 0.5) / n)) for i in range(n)]
+
+
+def arrival_times(sc: Scenario, veh_per_h: float, rng: np.random.Generator) -> np.ndarray:
+    """Arrival times (s) in [0, end of the window): Poisson at ``veh_per_h``, or every 3600 /
+    ``veh_per_h`` s from t = 0 (as SUMO's ``vehsPerHour``) with ``demand.arrivals = "uniform"``."""
+    end_s = sc.run.warmup_s + sc.run.measure_s
+    if veh_per_h <= 0:
+        return np.zeros(0)
+    headway = 3600.0 / veh_per_h
+    if sc.demand.arrivals == "uniform":
+        return np.arange(0.0, end_s - 1e-9, headway)
+    n = int(end_s / headway * 1.5 + 50)  # enough gaps, almost surely; topped up below if not
+    t = np.cumsum(rng.exponential(headway, n))
+    while t[-1] < end_s:
+        t = np.concatenate([t, t[-1] + np.cumsum(rng.exponential(headway, n))])
+    return t[t < end_s]
+
+
+def arrivals(sc: Scenario, seed: int) -> list[tuple[float, str, Lane]]:
+    """(depart time, vehicle id, origin) of every vehicle of the run, in departure order."""
+    main_rng, ramp_rng, av_rng = (np.random.default_rng([seed, k]) for k in range(3))
+    main = arrival_times(sc, sc.demand.main_veh_per_h, main_rng)
+    ramp = arrival_times(sc, sc.demand.ramp_veh_per_h, ramp_rng)
+    is_av = av_rng.random(len(ramp)) < sc.fleet.av_share
+    out = [(float(t), f"{MAIN_FLOW}.{i}", Lane.MAIN) for i, t in enumerate(main)]
+    counts = {AV_FLOW: 0, RAMP_FLOW: 0}
+    for t, av in zip(ramp, is_av):
+        flow = AV_FLOW if av else RAMP_FLOW
+        out.append((float(t), f"{flow}.{counts[flow]}", Lane.RAMP))
+        counts[flow] += 1
+    return sorted(out, key=lambda a: (a[0], a[1]))
 
 
 def _with_param(vtype_line: str, key: str, value: str) -> str:
@@ -75,10 +111,9 @@ def background_types(sc: Scenario) -> list[str]:
     return lines
 
 
-def traffic_routes_xml(sc: Scenario, layout: MergeLayout, *, sumo_drives: bool) -> str:
-    """The routes file of one traffic run of ``sc`` (``sumo_drives``: the method lets SUMO drive)."""
+def traffic_routes_xml(sc: Scenario, layout: MergeLayout, *, seed: int, sumo_drives: bool) -> str:
+    """The routes file of one traffic run of ``sc`` with ``seed`` (``sumo_drives``: the method lets SUMO drive)."""
     d, share = sc.demand, sc.fleet.av_share
-    end_s = sc.run.warmup_s + sc.run.measure_s
     av_factor = f"{sc.vehicle.max_speed_mps / sc.road.speed_limit_mps:.6g}"  # as in the paper experiment
     sumo_factor = f"{sc.av.desired_speed_mps / sc.road.speed_limit_mps:.6g}"
     av_types = [
@@ -87,11 +122,14 @@ def traffic_routes_xml(sc: Scenario, layout: MergeLayout, *, sumo_drives: bool) 
     ]
     if not sc.measure.ssm_all_vehicles:  # else every vehicle has the device (controller.run.fleet)
         av_types = [_with_param(t, "has.ssm.device", "true") for t in av_types]
-    flows = (
-        (MAIN_FLOW, Lane.MAIN, d.main_veh_per_h, HUMAN_TYPE, "max"),
-        (RAMP_FLOW, Lane.RAMP, (1.0 - share) * d.ramp_veh_per_h, HUMAN_TYPE, "max"),
-        (AV_FLOW, Lane.RAMP, share * d.ramp_veh_per_h, AV_SUMO_TYPE if sumo_drives else AV_TYPE, "{start}"),
-    )
+    av_type = AV_SUMO_TYPE if sumo_drives else AV_TYPE
+    start = f"{sc.av.start_speed_mps:g}"
+    vehicles = [
+        f'    <vehicle id="{vid}" type="{av_type if vid.startswith(AV_PREFIX) else HUMAN_TYPE}" '
+        f'route="{ROUTES[origin]}" depart="{t:.3f}" departLane="{layout.depart_lane(origin)}" departPos="base" '
+        f'departSpeed="{start if vid.startswith(AV_PREFIX) else "max"}"/>'
+        for t, vid, origin in arrivals(sc, seed)
+    ]
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f"<!-- scenario {sc.name}, traffic experiment: main {d.main_veh_per_h:g} veh/h, ramp {d.ramp_veh_per_h:g} "
@@ -100,26 +138,14 @@ def traffic_routes_xml(sc: Scenario, layout: MergeLayout, *, sumo_drives: bool) 
         *background_types(sc),
         *av_types,
         *(f'    <route id="{ROUTES[k]}" edges="{" ".join(layout.route(k))}"/>' for k in (Lane.MAIN, Lane.RAMP)),
-        *(
-            _flow(
-                fid,
-                layout.depart_lane(origin),
-                rate,
-                sc,
-                end_s,
-                vtype=vtype,
-                route=ROUTES[origin],
-                depart_speed=speed.format(start=f"{sc.av.start_speed_mps:g}"),
-            )
-            for fid, origin, rate, vtype, speed in flows
-        ),
+        *vehicles,
         "</routes>",
         "",
     ]
     return "\n".join(lines)
 
 
-def write_traffic_routes(sc: Scenario, layout: MergeLayout, path: Path, *, sumo_drives: bool) -> Path:
+def write_traffic_routes(sc: Scenario, layout: MergeLayout, path: Path, *, seed: int, sumo_drives: bool) -> Path:
     path = Path(path)
-    path.write_text(traffic_routes_xml(sc, layout, sumo_drives=sumo_drives), encoding="utf-8")
+    path.write_text(traffic_routes_xml(sc, layout, seed=seed, sumo_drives=sumo_drives), encoding="utf-8")
     return path

@@ -19,7 +19,7 @@ import pytest
 
 from analysis.figures import FIGURES, write_figures
 from analysis.load import load_sweep
-from analysis.notebook_exec import NOTEBOOK_DIR, NOTEBOOKS, run_notebook
+from analysis.notebook_exec import NOTEBOOK_DIR, notebooks_for, run_notebook
 from analysis.report import build_report
 from controller.cli import main
 
@@ -253,7 +253,7 @@ def test_load_sweep_tables_and_clock(sweep: Path) -> None:
 
 
 # -- notebooks --------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("name", NOTEBOOKS)
+@pytest.mark.parametrize("name", notebooks_for("paper"))
 def test_notebook_executes(sweep: Path, tmp_path: Path, name: str) -> None:
     nb = run_notebook(NOTEBOOK_DIR / name, sweep_dir=sweep, timeout_s=300)  # raises on a failing cell
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]

@@ -100,7 +100,9 @@ def test_av_ids_rows_and_per_av_table(runs: dict[str, Path]) -> None:
 
 
 def test_every_av_merges_without_collision_in_low_flows(runs: dict[str, Path]) -> None:
-    for key in ("a", "sumo", "apf"):
+    # not apf: its field has no car following, and in flows it can rear-end a slower leader after the
+    # merge (docs/traffic.md, "What the traffic experiment shows")
+    for key in ("a", "sumo"):
         s = _summary(runs[key])
         avs = pd.read_parquet(runs[key] / "avs.parquet")
         assert s["av_caused_collisions"] == 0 and s["collisions"] == 0, key

@@ -1,0 +1,172 @@
+"""The traffic experiment's figures (docs/traffic.md): flow-delay and flow-throughput curves per
+method and AV share with 95 % confidence intervals over the seeds, the speed field of the merge
+area, and conflicts against flow. Each takes the loaded sweep (:mod:`analysis.traffic_study`)."""
+
+from __future__ import annotations
+
+from itertools import cycle
+
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+
+from analysis.load import MissingData, SweepData
+from analysis.style import PAPER_COLOR, method_color
+from analysis.traffic_study import (
+    FLOW_AXIS,
+    NO_AVS,
+    SHARE_AXIS,
+    cell_keys,
+    groups,
+    representative_runs,
+    speed_field,
+    traffic_cells,
+    traffic_runs,
+)
+
+SPEED_CMAP = "RdYlGn"
+NO_AVS_COLOR = "#555555"
+_MARKERS = ("o", "s", "^", "D", "v")
+
+
+def _styles(data: SweepData) -> dict[str, tuple[str, str, str]]:
+    """group -> (colour, line style, marker): colour by method, line style by share."""
+    runs = traffic_runs(data)
+    shares = sorted(s for s in runs[SHARE_AXIS].unique() if s > 0)
+    dashes = dict(zip(shares, cycle(("-", "--", ":", "-."))))
+    marks = dict(zip(shares, cycle(_MARKERS)))
+    out = {}
+    for g in groups(data):
+        row = runs[runs["group"] == g].iloc[0]
+        share = float(row[SHARE_AXIS])
+        if g == NO_AVS:
+            out[g] = (NO_AVS_COLOR, "-", "x")
+        else:
+            out[g] = (method_color(str(row["method"])), dashes[share], marks[share])
+    return out
+
+
+def _curves(ax: Axes, data: SweepData, cells: pd.DataFrame, value: str, *, scale: float = 1.0) -> None:
+    """``value`` against the main flow, one line per group (other axes: one line per value)."""
+    styles = _styles(data)
+    frame = cells[value].reset_index()
+    others = [k for k in cell_keys(data) if k not in (FLOW_AXIS, "group")]
+    for (g, *rest), part in frame.groupby(["group", *others], sort=False):
+        color, ls, marker = styles[str(g)]
+        part = part.sort_values(FLOW_AXIS)
+        label = str(g) + "".join(f", {k}={v:g}" if isinstance(v, float) else f", {k}={v}" for k, v in zip(others, rest))
+        ax.errorbar(
+            part[FLOW_AXIS],
+            part["mean"] * scale,
+            yerr=(part["ci95"] * scale).fillna(0.0),
+            color=color,
+            ls=ls,
+            marker=marker,
+            ms=4,
+            capsize=3,
+            lw=1.3,
+            label=label,
+        )
+    ax.set_xlabel("main flow [veh/h]")
+
+
+def _ci_note(data: SweepData) -> str:
+    n = traffic_runs(data).groupby(cell_keys(data)).size()
+    return (
+        f"mean over {n.min()}-{n.max()} seeds, bars: 95 % CI"
+        if n.min() != n.max()
+        else f"mean over {n.min()} seeds, bars: 95 % CI"
+    )
+
+
+def fig_traffic_delay(data: SweepData) -> Figure:
+    cells = traffic_cells(data)
+    fig = Figure(figsize=(10.0, 3.9), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, (value, title) in zip(
+        axes,
+        (("main_delay_s_per_veh", "Main-lane vehicles"), ("ramp_delay_s_per_veh", "Ramp vehicles (humans and AVs)")),
+    ):
+        _curves(ax, data, cells, value)
+        ax.set_title(title)
+    axes[0].set_ylabel("delay: mean time loss per vehicle [s]")
+    axes[0].legend(loc="upper left")
+    fig.suptitle(f"Delay against main flow (SUMO's tripinfo timeLoss of trips ending in the window; {_ci_note(data)})")
+    return fig
+
+
+def fig_traffic_throughput(data: SweepData) -> Figure:
+    cells = traffic_cells(data)
+    fig = Figure(figsize=(10.0, 3.9), layout="constrained")
+    axes = fig.subplots(1, 2)
+    _curves(axes[0], data, cells, "throughput_veh_per_h")
+    axes[0].set_ylabel("throughput at the downstream loop [veh/h]")
+    axes[0].set_title("Throughput")
+    inflow = cells["inflow_veh_per_h"]["mean"]
+    lo, hi = float(np.nanmin(inflow)), float(np.nanmax(inflow))
+    runs = traffic_runs(data)
+    styles = _styles(data)
+    for g, part in runs.groupby("group", sort=False):
+        color, _, marker = styles[str(g)]
+        axes[1].scatter(part["inflow_veh_per_h"], part["throughput_veh_per_h"], color=color, marker=marker, s=16)
+    axes[1].plot([lo, hi], [lo, hi], color=PAPER_COLOR, lw=0.8, ls="--", label="throughput = inflow")
+    axes[1].plot([lo, hi], [0.9 * lo, 0.9 * hi], color=PAPER_COLOR, lw=0.6, ls=":", label="-10 %")
+    axes[1].set_xlabel("inflow: vehicles entering the road [veh/h]")
+    axes[1].set_ylabel("throughput [veh/h]")
+    axes[1].set_title("Each run: what came in against what got through")
+    axes[1].legend(loc="upper left")
+    axes[0].legend(loc="upper left")
+    fig.suptitle(f"Throughput against main flow (SUMO's downstream induction loop; {_ci_note(data)})")
+    return fig
+
+
+def fig_traffic_conflicts(data: SweepData) -> Figure:
+    cells = traffic_cells(data)
+    fig = Figure(figsize=(10.0, 3.9), layout="constrained")
+    axes = fig.subplots(1, 2)
+    per_h = 3600.0 / float(traffic_runs(data)["measure_s"].iloc[0])
+    _curves(axes[0], data, cells, "ssm_conflicts", scale=per_h)
+    axes[0].set_ylabel("conflicts per hour")
+    axes[0].set_title("SUMO's SSM: TTC below the threshold, every vehicle")
+    _curves(axes[1], data, cells, "collisions")
+    axes[1].set_ylabel("collisions of AVs per run")
+    caused = traffic_runs(data)["av_caused_collisions"].sum()
+    axes[1].set_title(f"Collisions involving an AV ({int(caused)} caused by an AV in the whole sweep)")
+    axes[0].legend(loc="upper left")
+    fig.suptitle(f"Conflicts against main flow ({_ci_note(data)})")
+    return fig
+
+
+def fig_traffic_speed_field(data: SweepData) -> Figure:
+    runs = representative_runs(data)
+    table = traffic_runs(data).set_index("run_id")
+    layout = data.layout
+    x0, x1 = -200.0, layout.ramp_length_m + 200.0  # the merge area: 200 m either side of the ramp
+    fields = {g: speed_field(data.run_fcd(rid), x0_m=x0, x1_m=x1) for g, rid in runs.items()}
+    fields = {g: f for g, f in fields.items() if not f.empty}
+    if not fields:
+        raise MissingData("no FCD in the chosen runs")
+    norm = Normalize(0.0, max(layout.speed_limit_mps * 1.1, 1.0))
+    fig = Figure(figsize=(3.6 * len(fields) + 1.2, 4.2), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(fields), sharey=True))
+    mesh = None
+    for ax, (g, field) in zip(axes, fields.items()):
+        xs, ts = field.columns.to_numpy(dtype=float), field.index.to_numpy(dtype=float)
+        dx = xs[1] - xs[0] if len(xs) > 1 else 20.0
+        dt = ts[1] - ts[0] if len(ts) > 1 else 10.0
+        mesh = ax.pcolormesh(
+            np.append(xs, xs[-1] + dx), np.append(ts, ts[-1] + dt), field.to_numpy(), cmap=SPEED_CMAP, norm=norm
+        )
+        for x in (0.0, layout.ramp_length_m):
+            ax.axvline(x, color=PAPER_COLOR, lw=0.8, ls="--")
+        rid = runs[g]
+        ax.set_title(f"{g}\n{rid}", fontsize=8)
+        ax.set_xlabel("x along the main lane [m] (dashed: the ramp)")
+    axes[0].set_ylabel("time in the measurement window [s]")
+    if mesh is not None:
+        fig.colorbar(mesh, ax=axes.tolist(), label="mean speed, main lane [m/s]")
+    flow = float(table[FLOW_AXIS].loc[next(iter(runs.values()))])
+    fig.suptitle(f"Speed in the merge area at {flow:g} veh/h on the main lane (SUMO's FCD, 20 m x 10 s bins)")
+    return fig
