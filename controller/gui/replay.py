@@ -65,6 +65,11 @@ class RecordedRun:
         if not run_dir.is_dir():
             raise InputError(f"{run_dir}: no such run directory")
         sc = from_dict(_read_json(run_dir / "scenario.json"), base_dir=run_dir)
+        if sc.experiment == "traffic":  # one overlay, one recorded AV path: the paper experiment's replay
+            raise InputError(
+                f"{run_dir}: a traffic-experiment run (a fleet of AVs); watch one live with "
+                "rampctl run SCENARIO --gui --seed N --method M"
+            )
         summary = None if fcd and not (run_dir / "summary.json").is_file() else _read_json(run_dir / "summary.json")
         steps_file = run_dir / "steps.parquet"
         if not steps_file.is_file() and not fcd:
