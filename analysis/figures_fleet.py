@@ -81,32 +81,45 @@ def _ci_note(data: SweepData) -> str:
     )
 
 
-def fig_traffic_delay(data: SweepData) -> Figure:
+def _flow_panels(
+    data: SweepData, panels: tuple[tuple[str, str, str, float], ...], title: str, *, extra: int = 0
+) -> tuple[Figure, np.ndarray]:
+    """One panel per (value, panel title, y label, scale) against the main flow, ``extra`` empty
+    panels after them; the legend in the first, the seeds and the interval in the title."""
     cells = traffic_cells(data)
-    fig = Figure(figsize=(10.0, 3.9), layout="constrained")
-    axes = fig.subplots(1, 2, sharey=True)
-    for ax, (value, title) in zip(
-        axes,
-        (("main_delay_s_per_veh", "Main-lane vehicles"), ("ramp_delay_s_per_veh", "Ramp vehicles (humans and AVs)")),
-    ):
-        _curves(ax, data, cells, value)
-        ax.set_title(title)
-    axes[0].set_ylabel("delay: mean time loss per vehicle [s]")
+    fig = Figure(figsize=(5.0 * (len(panels) + extra), 3.9), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(panels) + extra))
+    for ax, (value, panel_title, ylabel, scale) in zip(axes, panels):
+        _curves(ax, data, cells, value, scale=scale)
+        ax.set_title(panel_title)
+        ax.set_ylabel(ylabel)
     axes[0].legend(loc="upper left")
-    fig.suptitle(f"Delay against main flow (SUMO's tripinfo timeLoss of trips ending in the window; {_ci_note(data)})")
+    fig.suptitle(f"{title} ({_ci_note(data)})")
+    return fig, axes
+
+
+def fig_traffic_delay(data: SweepData) -> Figure:
+    delay = "delay: mean time loss per vehicle [s]"
+    fig, _ = _flow_panels(
+        data,
+        (
+            ("main_delay_s_per_veh", "Main-lane vehicles", delay, 1.0),
+            ("ramp_delay_s_per_veh", "Ramp vehicles (humans and AVs)", delay, 1.0),
+        ),
+        "Delay against main flow: SUMO's tripinfo timeLoss of the trips ending in the window",
+    )
     return fig
 
 
 def fig_traffic_throughput(data: SweepData) -> Figure:
-    cells = traffic_cells(data)
-    fig = Figure(figsize=(10.0, 3.9), layout="constrained")
-    axes = fig.subplots(1, 2)
-    _curves(axes[0], data, cells, "throughput_veh_per_h")
-    axes[0].set_ylabel("throughput at the downstream loop [veh/h]")
-    axes[0].set_title("Throughput")
-    inflow = cells["inflow_veh_per_h"]["mean"]
-    lo, hi = float(np.nanmin(inflow)), float(np.nanmax(inflow))
+    fig, axes = _flow_panels(
+        data,
+        (("throughput_veh_per_h", "Throughput", "throughput at the downstream loop [veh/h]", 1.0),),
+        "Throughput against main flow at SUMO's downstream induction loop",
+        extra=1,
+    )
     runs = traffic_runs(data)
+    lo, hi = float(runs["inflow_veh_per_h"].min()), float(runs["inflow_veh_per_h"].max())
     styles = _styles(data)
     for g, part in runs.groupby("group", sort=False):
         color, _, marker = styles[str(g)]
@@ -117,25 +130,24 @@ def fig_traffic_throughput(data: SweepData) -> Figure:
     axes[1].set_ylabel("throughput [veh/h]")
     axes[1].set_title("Each run: what came in against what got through")
     axes[1].legend(loc="upper left")
-    axes[0].legend(loc="upper left")
-    fig.suptitle(f"Throughput against main flow (SUMO's downstream induction loop; {_ci_note(data)})")
     return fig
 
 
 def fig_traffic_conflicts(data: SweepData) -> Figure:
-    cells = traffic_cells(data)
-    fig = Figure(figsize=(10.0, 3.9), layout="constrained")
-    axes = fig.subplots(1, 2)
-    per_h = 3600.0 / float(traffic_runs(data)["measure_s"].iloc[0])
-    _curves(axes[0], data, cells, "ssm_conflicts", scale=per_h)
-    axes[0].set_ylabel("conflicts per hour")
-    axes[0].set_title("SUMO's SSM: TTC below the threshold, every vehicle")
-    _curves(axes[1], data, cells, "collisions")
-    axes[1].set_ylabel("collisions of AVs per run")
-    caused = traffic_runs(data)["av_caused_collisions"].sum()
-    axes[1].set_title(f"Collisions involving an AV ({int(caused)} caused by an AV in the whole sweep)")
-    axes[0].legend(loc="upper left")
-    fig.suptitle(f"Conflicts against main flow ({_ci_note(data)})")
+    runs = traffic_runs(data)
+    per_h = 3600.0 / float(runs["measure_s"].iloc[0])
+    caused = int(runs["av_caused_collisions"].sum())
+    fig, axes = _flow_panels(
+        data,
+        (
+            ("ssm_conflicts", "SUMO's SSM, every vehicle: TTC below the threshold", "conflicts per hour", per_h),
+            ("av_ttc_conflicts", "The AVs' 2-D TTC below the threshold", "(AV, vehicle) pairs per hour", per_h),
+            ("collisions", f"Collisions involving an AV ({caused} caused by one)", "collisions per run", 1.0),
+        ),
+        "Conflicts against main flow",
+    )
+    for ax in axes:  # counts: from 0, and a visible axis when every run had none
+        ax.set_ylim(0.0, max(ax.get_ylim()[1], 1.0))
     return fig
 
 
@@ -162,7 +174,7 @@ def fig_traffic_speed_field(data: SweepData) -> Figure:
         for x in (0.0, layout.ramp_length_m):
             ax.axvline(x, color=PAPER_COLOR, lw=0.8, ls="--")
         rid = runs[g]
-        ax.set_title(f"{g}\n{rid}", fontsize=8)
+        ax.set_title(f"{g} (seed {int(table['seed'].loc[rid])})")
         ax.set_xlabel("x along the main lane [m] (dashed: the ramp)")
     axes[0].set_ylabel("time in the measurement window [s]")
     if mesh is not None:

@@ -82,18 +82,26 @@ def _runs_section(data: SweepData) -> list[str]:
     return lines
 
 
+def _breakdown_rows(
+    cells: pd.DataFrame, keys: list[str], columns: tuple[tuple[str, str, int, float], ...], nan_scale: float = 1.0
+) -> list[list[str]]:
+    """One table row per cell: its key values, then each column's mean ± CI times its scale
+    (``nan_scale`` for a NaN scale)."""
+    rows = []
+    for idx, row in cells.iterrows():
+        out = [_value_text(n, k) for n, k in zip(keys, _key(idx))]
+        for col, _, digits, scale in columns:
+            s = nan_scale if math.isnan(scale) else scale
+            out.append(mean_ci_text(row[(col, "mean")] * s, row[(col, "ci95")] * s, digits))
+        rows.append(out)
+    return rows
+
+
 def _cell_rows(data: SweepData, cells: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     per_h = 3600.0 / float(traffic_runs(data)["measure_s"].iloc[0])
     keys = cell_keys(data)
     header = [k if k != FLOW_AXIS else "main flow [veh/h]" for k in keys] + [h for _, h, _, _ in COLUMNS]
-    rows = []
-    for idx, row in cells.iterrows():
-        out = [_value_text(n, k) for n, k in zip(keys, _key(idx))]
-        for col, _, digits, scale in COLUMNS:
-            s = per_h if math.isnan(scale) else scale
-            out.append(mean_ci_text(row[(col, "mean")] * s, row[(col, "ci95")] * s, digits))
-        rows.append(out)
-    return header, rows
+    return header, _breakdown_rows(cells, keys, COLUMNS, per_h)
 
 
 def _checks(data: SweepData, cells: pd.DataFrame) -> tuple[list[str], dict[str, Any]]:
@@ -110,7 +118,7 @@ def _checks(data: SweepData, cells: pd.DataFrame) -> tuple[list[str], dict[str, 
         f"- AVs that merged: {int(runs['av_merged'].sum())} of {int(runs['av_count'].sum())}; still on the ramp when "
         f"their run ended: {int(runs['av_on_ramp_at_end'].sum())}.",
         f"- Throughput within {QUEUE_TOLERANCE:.0%} of the inflow (no queue building up in the window): "
-        f"{int(flowing.sum())} of {len(runs)} runs.",
+        f"{int(flowing.sum())} of {len(runs)} distinct runs (a run without AVs counted once).",
     ]
     slow = runs[~flowing]
     if len(slow):
@@ -232,11 +240,7 @@ def paper_axes_section(data: SweepData) -> list[str]:
         return []
     cells = axis_breakdown(data, [v for v, *_ in PAPER_VALUES])
     keys = cell_columns(data)
-    rows = []
-    for idx, r in cells.iterrows():
-        out = [_value_text(n, k) for n, k in zip(keys, _key(idx))]
-        out += [mean_ci_text(r[(v, "mean")] * s, r[(v, "ci95")] * s, d) for v, _, d, s in PAPER_VALUES]
-        rows.append(out)
+    rows = _breakdown_rows(cells, keys, PAPER_VALUES)
     lines = [
         "",
         "## By sweep axis",

@@ -39,7 +39,7 @@ from controller.run.perturbations import enabled_perturbations, perturbation_sum
 from controller.run.spec import RunSpec
 from controller.run.steplog import RunLog
 from controller.run.summary import RunSummary, SumoCollision, Timing, av_measures
-from controller.run.sumo_setup import sumo_options
+from controller.run.sumo_setup import make_sim
 from controller.run.traffic_summary import aggregate_avs, traffic_measures
 from controller.sumo.measure import device_options, loops, write_additional
 from controller.sumo.net_layout import check_road, merge_layout
@@ -159,18 +159,11 @@ def execute_traffic_run(
     _, demand = rundir.write_inputs(sc, run_dir)
     routes = write_traffic_routes(sc, layout, demand, seed=spec.seed, sumo_drives=METHODS[spec.method].sumo_drives)
     additional = write_additional(sc, layout, run_dir)
-    replace, extra = sumo_options(sc, run_dir, own_additional=(additional,), replace=device_options(sc))
     rec = FleetRecording()
     wall0 = time.perf_counter()
-    sim = Sim(
-        sc,
-        routes=routes,
-        outputs=SimOutputs.in_dir(run_dir),
-        seed=spec.seed,
-        backend=spec.backend,
-        gui=gui,
-        delay_ms=delay_ms,
-    ).set_options(replace, extra)
+    sim = make_sim(
+        sc, spec, run_dir, routes, gui=gui, delay_ms=delay_ms, own_additional=(additional,), replace=device_options(sc)
+    )
     with sim:
         fleet_loop(sim, sc, spec, rec)
     return write_traffic_results(sc, spec, run_dir, rec, wall_s=time.perf_counter() - wall0)

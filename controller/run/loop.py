@@ -31,9 +31,9 @@ from controller.run.placement import place_vehicles
 from controller.run.spec import RunSpec, validate_spec
 from controller.run.steplog import RunLog
 from controller.run.summary import RunSummary, SumoCollision, Timing, summarise
-from controller.run.sumo_setup import sumo_options
+from controller.run.sumo_setup import make_sim
 from controller.sumo.demand import write_routes
-from controller.sumo.sim import Sim, SimOutputs
+from controller.sumo.sim import Sim
 
 OnStep = Callable[[Sim, Snapshot, Method], None]
 
@@ -189,15 +189,7 @@ def execute_run(
     perturbations = enabled_perturbations(sc)
     rec = Recording()
     wall0 = time.perf_counter()
-    with Sim(
-        sc,
-        routes=routes,
-        outputs=SimOutputs.in_dir(run_dir),
-        seed=spec.seed,
-        backend=spec.backend,
-        gui=gui,
-        delay_ms=delay_ms,
-    ).set_options(*sumo_options(sc, run_dir)) as sim:
+    with make_sim(sc, spec, run_dir, routes, gui=gui, delay_ms=delay_ms) as sim:
         sim.run_until(sc.run.warmup_s)
         start, notes = place_vehicles(sim, sc, spec, perturbations, sumo_drives=method.sumo_drives)
         t0 = sim.time_s

@@ -228,6 +228,21 @@ def av_measures(
     }
 
 
+def run_identity(sc: Scenario, spec: RunSpec) -> dict[str, Any]:
+    """The :class:`RunSummary` fields that say which run this is, and with what."""
+    return {
+        "status": "ok",
+        "method": spec.method,
+        "seed": spec.seed,
+        "distance_m": spec.distance_m,
+        "backend": spec.backend,
+        "sumo_version": sumo_version(),
+        "package_version": __version__,
+        "scenario": sc.name,
+        "scenario_sha256": sc.sha256(),
+    }
+
+
 def summarise(
     sc: Scenario,
     spec: RunSpec,
@@ -249,18 +264,10 @@ def summarise(
         sumo_collisions=sumo_collisions,
     )
     return RunSummary(
-        status="ok",
-        method=spec.method,
-        seed=spec.seed,
-        distance_m=spec.distance_m,
-        backend=spec.backend,
+        **run_identity(sc, spec),
         fv_id=FV_ID,
         rv_id=RV_ID,
         end_reason=end_reason,
-        sumo_version=sumo_version(),
-        package_version=__version__,
-        scenario=sc.name,
-        scenario_sha256=sc.sha256(),
         timing=timing,
         av_merged=int(av["merged"]),
         av_ramp_stops=int(av["stopped_on_ramp"]),

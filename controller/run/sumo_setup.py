@@ -9,6 +9,8 @@ from pathlib import Path
 
 from controller.config import Scenario
 from controller.errors import InputError
+from controller.run.spec import RunSpec
+from controller.sumo.sim import Sim, SimOutputs
 
 
 def copy_additional(sc: Scenario, run_dir: Path, *, taken: Collection[str] = ()) -> list[Path]:
@@ -34,3 +36,28 @@ def sumo_options(
     if files:
         options["additional-files"] = ",".join(str(f) for f in files)
     return options, list(sc.sumo.options)
+
+
+def make_sim(
+    sc: Scenario,
+    spec: RunSpec,
+    run_dir: Path,
+    routes: Path,
+    *,
+    gui: bool,
+    delay_ms: float,
+    own_additional: tuple[Path, ...] = (),
+    replace: dict[str, str | None] | None = None,
+) -> Sim:
+    """The run's :class:`Sim` (not started) with its outputs in ``run_dir`` and the options of
+    :func:`sumo_options`."""
+    sim = Sim(
+        sc,
+        routes=routes,
+        outputs=SimOutputs.in_dir(run_dir),
+        seed=spec.seed,
+        backend=spec.backend,
+        gui=gui,
+        delay_ms=delay_ms,
+    )
+    return sim.set_options(*sumo_options(sc, run_dir, own_additional=own_additional, replace=replace))

@@ -8,11 +8,10 @@ from typing import Any
 
 import pandas as pd
 
-from controller import __version__
 from controller.config import Scenario
 from controller.domain.state import Lane
 from controller.run.spec import RunSpec
-from controller.run.summary import RunSummary, Timing
+from controller.run.summary import RunSummary, Timing, run_identity
 from controller.sumo.measure import (
     EDGEDATA_FILE,
     EMISSIONS_FILE,
@@ -23,7 +22,6 @@ from controller.sumo.measure import (
     read_trips,
 )
 from controller.sumo.sim import SimOutputs
-from controller.sumo.tools import sumo_version
 from controller.sumo.traffic_demand import FLOW_ORIGIN, flow_of
 
 EPS_S = 1e-6
@@ -89,11 +87,7 @@ def aggregate_avs(
         return int(avs[col].astype(bool).to_numpy().sum()) if not avs.empty else 0
 
     return RunSummary(
-        status="ok",
-        method=spec.method,
-        seed=spec.seed,
-        distance_m=spec.distance_m,
-        backend=spec.backend,
+        **run_identity(sc, spec),
         fv_id="",
         rv_id="",
         collision_partners=_listed(avs, "collision_partners"),
@@ -101,10 +95,6 @@ def aggregate_avs(
         ttc_fv_at_lane_change_start_s=math.nan,
         end_reason="window_end",
         duration_s=sc.run.warmup_s + sc.run.measure_s,
-        sumo_version=sumo_version(),
-        package_version=__version__,
-        scenario=sc.name,
-        scenario_sha256=sc.sha256(),
         min_ttc_rv_s=math.inf,
         min_ttc_partner="" if worst is None else f"{worst['av_id']}/{worst['min_ttc_partner']}",
         contact_kinds=_listed(avs, "contact_kinds"),
