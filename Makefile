@@ -35,10 +35,13 @@ traffic: install
 	$(BIN)/rampctl sweep scenarios/traffic.toml --out $(TRAFFIC) --resume || [ $$? -eq 1 ]
 	$(BIN)/rampctl figures $(TRAFFIC) --notebooks
 
-# JupyterLab on analysis/notebooks (jupyterlab is installed on first use); RAMP_SWEEP_DIR picks the sweep
+# JupyterLab on analysis/notebooks (jupyterlab is installed on first use); RAMP_SWEEP_DIR picks the sweep,
+# LAB_ARGS adds options (e.g. --no-browser --port 8890); as root --allow-root is added
+LAB_ARGS ?=
 lab: install
 	@$(BIN)/python -c "import jupyterlab" 2>/dev/null || $(BIN)/pip install --quiet -e '.[lab]'
-	cd analysis/notebooks && RAMP_SWEEP_DIR="$${RAMP_SWEEP_DIR:-$(abspath $(RESULTS))}" $(abspath $(BIN))/jupyter lab
+	cd analysis/notebooks && RAMP_SWEEP_DIR="$${RAMP_SWEEP_DIR:-$(abspath $(RESULTS))}" \
+	  $(abspath $(BIN))/jupyter lab $$( [ "$$(id -u)" -eq 0 ] && echo --allow-root ) $(LAB_ARGS)
 
 lint: install
 	$(BIN)/ruff check controller analysis benchmarks tests
@@ -63,6 +66,7 @@ bench: install
 	$(BIN)/python -m benchmarks.loop
 	$(BIN)/python -m benchmarks.sweep
 	$(BIN)/python -m benchmarks.trajectories
+	$(BIN)/python -m benchmarks.fleet
 
 clean:
 	rm -rf $(VENV) results .pytest_cache
