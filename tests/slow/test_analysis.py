@@ -65,7 +65,7 @@ def runs_table(sweep: Path) -> pd.DataFrame:
 def test_every_figure_written_png_and_svg(figures: Path) -> None:
     """Every run is complete (the fixture checks it), so every figure must be drawn."""
     report = (figures / "report.md").read_text()
-    for spec in FIGURES:
+    for spec in (f for f in FIGURES if f.experiment == "paper"):  # a traffic sweep's: tests/slow/test_traffic_study.py
         assert f"{spec.title}: not drawn" not in report, spec.name
         for ext in ("png", "svg"):
             path = figures / "figures" / f"{spec.name}.{ext}"
