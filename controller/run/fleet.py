@@ -47,6 +47,7 @@ from controller.sumo.sim import Sim, SimOutputs
 from controller.sumo.traffic_demand import AV_PREFIX, write_traffic_routes
 
 AVS = "avs.parquet"
+AT_INSERTION = "overlap_at_insertion"  # a contact kind of its own: not the AV's fault (docs/traffic.md)
 STEP_TIMING = "step_timing.parquet"
 
 
@@ -119,6 +120,8 @@ def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> No
                 rec.finish(av, "left", sim.time_s)
                 continue
             hits, new_contacts = av.judge.update(snap.t_rel_s, snap.av, snap.neighbours)
+            if snap.t_rel_s == 0.0:  # SUMO inserted the AV overlapping a vehicle: nobody drove into anyone
+                new_contacts = [Contact(c.t_rel_s, c.other, AT_INSERTION) for c in new_contacts]
             av.contacts.extend(new_contacts)
             rec.log.append({"av_id": vid, **step_row(snap, av.method, av.cmd_speed, hits)})
             if snap.av.x_m + snap.av.speed_mps * dt >= road_end:  # the next step would leave the road
@@ -157,13 +160,19 @@ def execute_traffic_run(
     layout = merge_layout(sc)
     run_dir = Path(run_dir)
     _, demand = rundir.write_inputs(sc, run_dir)
-    routes = write_traffic_routes(sc, layout, demand, seed=spec.seed, sumo_drives=METHODS[spec.method].sumo_drives)
+    method_cls = METHODS[spec.method]
+    # a SUMO-driven method whose lane change takes time (SUMO's continuous lane change, a global option)
+    lane_change_s: float | None = getattr(method_cls, "lane_change_duration_s", None)
+    routes = write_traffic_routes(
+        sc, layout, demand, seed=spec.seed, sumo_drives=method_cls.sumo_drives, instant_lane_change=bool(lane_change_s)
+    )
     additional = write_additional(sc, layout, run_dir)
+    options = device_options(sc)
+    if lane_change_s:
+        options["lanechange.duration"] = f"{lane_change_s:g}"
     rec = FleetRecording()
     wall0 = time.perf_counter()
-    sim = make_sim(
-        sc, spec, run_dir, routes, gui=gui, delay_ms=delay_ms, own_additional=(additional,), replace=device_options(sc)
-    )
+    sim = make_sim(sc, spec, run_dir, routes, gui=gui, delay_ms=delay_ms, own_additional=(additional,), replace=options)
     with sim:
         fleet_loop(sim, sc, spec, rec)
     return write_traffic_results(sc, spec, run_dir, rec, wall_s=time.perf_counter() - wall0)
@@ -180,6 +189,7 @@ def _per_av(sc: Scenario, spec: RunSpec, rec: FleetRecording, steps: pd.DataFram
             continue
         fields = av_measures(
             sc,
+            spec,
             own,
             vid=vid,
             decision_time_s=av.method.decision_time_s,

@@ -159,18 +159,20 @@ def ramp_overrun_m(sc: Scenario, steps: pd.DataFrame) -> float:
     return worst
 
 
-def av_measures(
+def summarise(
     sc: Scenario,
+    spec: RunSpec,
     steps: pd.DataFrame,
     *,
-    vid: str = AV_ID,
     decision_time_s: float | None,
     event_kinds: Sequence[str],
     contacts: Sequence[Contact],
     sumo_collisions: Sequence[SumoCollision],
-) -> dict[str, Any]:
-    """The :class:`RunSummary` fields that describe one controlled vehicle ``vid`` (its rows of
-    ``steps.parquet``, its method's decision and events, its contacts and SUMO collisions)."""
+    end_reason: str,
+    timing: Timing,
+    vid: str = AV_ID,
+) -> RunSummary:
+    """The run's summary; ``vid``: the controlled vehicle (a fleet's AV: :func:`av_measures`)."""
     t = steps["t_rel_s"].to_numpy()
     y = steps["av_y_m"].to_numpy()
     x = steps["av_x_m"].to_numpy()
@@ -194,38 +196,98 @@ def av_measures(
     min_ttc = _min_finite(steps["ttc_min_s"])
     i_min = steps["ttc_min_s"].astype(float).idxmin() if steps["ttc_min_s"].notna().any() else None
     conflict = steps["ttc_min_s"].to_numpy(dtype=float) < sc.measure.ttc_conflict_s
-    return {
-        "merged": bool(math.isfinite(lc_end)) and not collided_with and not others,
-        "collisions": max(len(collided_with), len(others)),
-        "sumo_collisions": len(collided_with),
-        "project_collisions": len(others),
-        "collision_partners": sorted(set(others) | set(collided_with)),
-        "decision_time_s": decision_time_s if decision_time_s is not None else math.nan,
-        "lane_change_start_s": lc_start,
-        "lane_change_end_s": lc_end,
-        "lane_change_duration_s": lc_end - lc_start,
-        "merge_x_m": float(x[np.flatnonzero(t == lc_end)[0]]) if math.isfinite(lc_end) else math.nan,
-        "mean_speed_mps": float(speed.mean()),
-        "std_speed_mps": float(speed.std(ddof=0)),
-        "min_ttc_fv_s": float(ttc_finite.min()) if ttc_finite.size else math.inf,
-        "ttc_fv_at_lane_change_start_s": float(ttc[i_start[0]]) if i_start.size else math.nan,
-        "stopped_on_ramp": bool(stopped.any()),
-        "aborts": sum(k == "abort" for k in event_kinds),
-        "replans": sum(k == "replan" for k in event_kinds),
-        "duration_s": float(t[-1]) if len(t) else 0.0,
-        "min_ttc_rv_s": _min_finite(steps["ttc_rv_s"]),
-        "min_ttc_s": min_ttc,
-        "min_ttc_partner": str(steps.at[i_min, "ttc_min_id"]) if i_min is not None and math.isfinite(min_ttc) else "",
-        "av_caused_collisions": len(av_caused),
-        "other_caused_collisions": len(not_av),
-        "contact_kinds": sorted({c.kind for c in contacts}),
-        "sumo_av_collider": len({c.victim for c in sumo_collisions if c.collider == vid}),
-        "ramp_stop_x_m": stop_x,
-        "ramp_stop_room_m": sc.road.ramp_length_m - stop_x,
-        "ramp_overrun_m": ramp_overrun_m(sc, steps),
-        "commits": sum(k == "commit" for k in event_kinds),
-        "av_ttc_conflicts": len(set(steps["ttc_min_id"].to_numpy()[conflict])),
-    }
+    merged = bool(math.isfinite(lc_end)) and not collided_with and not others
+    return RunSummary(
+        status="ok",
+        method=spec.method,
+        seed=spec.seed,
+        distance_m=spec.distance_m,
+        backend=spec.backend,
+        fv_id=FV_ID,
+        rv_id=RV_ID,
+        merged=merged,
+        collisions=max(len(collided_with), len(others)),
+        sumo_collisions=len(collided_with),
+        project_collisions=len(others),
+        collision_partners=sorted(set(others) | set(collided_with)),
+        decision_time_s=decision_time_s if decision_time_s is not None else math.nan,
+        lane_change_start_s=lc_start,
+        lane_change_end_s=lc_end,
+        lane_change_duration_s=lc_end - lc_start,
+        merge_x_m=float(x[np.flatnonzero(t == lc_end)[0]]) if math.isfinite(lc_end) else math.nan,
+        mean_speed_mps=float(speed.mean()),
+        std_speed_mps=float(speed.std(ddof=0)),
+        min_ttc_fv_s=float(ttc_finite.min()) if ttc_finite.size else math.inf,
+        ttc_fv_at_lane_change_start_s=float(ttc[i_start[0]]) if i_start.size else math.nan,
+        stopped_on_ramp=bool(stopped.any()),
+        aborts=sum(k == "abort" for k in event_kinds),
+        replans=sum(k == "replan" for k in event_kinds),
+        end_reason=end_reason,
+        duration_s=float(t[-1]) if len(t) else 0.0,
+        sumo_version=sumo_version(),
+        package_version=__version__,
+        scenario=sc.name,
+        scenario_sha256=sc.sha256(),
+        min_ttc_rv_s=_min_finite(steps["ttc_rv_s"]),
+        min_ttc_s=min_ttc,
+        min_ttc_partner=str(steps.at[i_min, "ttc_min_id"]) if i_min is not None and math.isfinite(min_ttc) else "",
+        av_caused_collisions=len(av_caused),
+        other_caused_collisions=len(not_av),
+        contact_kinds=sorted({c.kind for c in contacts}),
+        sumo_av_collider=len({c.victim for c in sumo_collisions if c.collider == vid}),
+        ramp_stop_x_m=stop_x,
+        ramp_stop_room_m=sc.road.ramp_length_m - stop_x,
+        ramp_overrun_m=ramp_overrun_m(sc, steps),
+        commits=sum(k == "commit" for k in event_kinds),
+        timing=timing,
+        av_merged=int(merged),
+        av_ramp_stops=int(stopped.any()),
+        av_ttc_conflicts=len(set(steps["ttc_min_id"].to_numpy()[conflict])),
+    )
+
+
+# RunSummary fields that describe the run rather than its controlled vehicle, and the traffic
+# experiment's own: the rest are the per-AV fields of a fleet's avs.parquet
+RUN_FIELDS = frozenset(
+    {"status", "method", "seed", "distance_m", "backend", "fv_id", "rv_id", "end_reason", "sumo_version"}
+    | {"package_version", "scenario", "scenario_sha256", "timing", "experiment", "av_count", "av_merged"}
+    | {"av_ramp_stops", "av_on_ramp_at_end", "measure_s", "inflow_veh_per_h", "throughput_veh_per_h"}
+    | {"main_delay_s_per_veh", "ramp_delay_s_per_veh", "main_trips", "ramp_trips", "co2_g_per_km", "ssm_conflicts"}
+)
+_NO_TIMING = Timing(0.0, 0.0, 0.0, 0.0, 0.0, 0)
+
+
+def av_fields() -> list[str]:
+    """The per-vehicle fields of :class:`RunSummary`, in its order."""
+    return [f.name for f in dataclasses.fields(RunSummary) if f.name not in RUN_FIELDS]
+
+
+def av_measures(
+    sc: Scenario,
+    spec: RunSpec,
+    steps: pd.DataFrame,
+    *,
+    vid: str,
+    decision_time_s: float | None,
+    event_kinds: Sequence[str],
+    contacts: Sequence[Contact],
+    sumo_collisions: Sequence[SumoCollision],
+) -> dict[str, Any]:
+    """The per-vehicle fields of :func:`summarise` for one controlled vehicle ``vid`` of a fleet
+    (its rows of ``steps.parquet``, its method's decision and events, its contacts and SUMO collisions)."""
+    summary = summarise(
+        sc,
+        spec,
+        steps,
+        decision_time_s=decision_time_s,
+        event_kinds=event_kinds,
+        contacts=contacts,
+        sumo_collisions=sumo_collisions,
+        end_reason="",
+        timing=_NO_TIMING,
+        vid=vid,
+    )
+    return {name: getattr(summary, name) for name in av_fields()}
 
 
 def run_identity(sc: Scenario, spec: RunSpec) -> dict[str, Any]:
@@ -241,35 +303,3 @@ def run_identity(sc: Scenario, spec: RunSpec) -> dict[str, Any]:
         "scenario": sc.name,
         "scenario_sha256": sc.sha256(),
     }
-
-
-def summarise(
-    sc: Scenario,
-    spec: RunSpec,
-    steps: pd.DataFrame,
-    *,
-    decision_time_s: float | None,
-    event_kinds: Sequence[str],
-    contacts: Sequence[Contact],
-    sumo_collisions: Sequence[SumoCollision],
-    end_reason: str,
-    timing: Timing,
-) -> RunSummary:
-    av = av_measures(
-        sc,
-        steps,
-        decision_time_s=decision_time_s,
-        event_kinds=event_kinds,
-        contacts=contacts,
-        sumo_collisions=sumo_collisions,
-    )
-    return RunSummary(
-        **run_identity(sc, spec),
-        fv_id=FV_ID,
-        rv_id=RV_ID,
-        end_reason=end_reason,
-        timing=timing,
-        av_merged=int(av["merged"]),
-        av_ramp_stops=int(av["stopped_on_ramp"]),
-        **av,
-    )

@@ -11,7 +11,7 @@ import pandas as pd
 from controller.config import Scenario
 from controller.domain.state import Lane
 from controller.run.spec import RunSpec
-from controller.run.summary import RunSummary, Timing, run_identity
+from controller.run.summary import RunSummary, Timing, av_fields, run_identity, summary_columns
 from controller.sumo.measure import (
     EDGEDATA_FILE,
     EMISSIONS_FILE,
@@ -26,32 +26,27 @@ from controller.sumo.traffic_demand import FLOW_ORIGIN, flow_of
 
 EPS_S = 1e-6
 
-# how each per-AV field of avs.parquet becomes the run's: over the AVs of the run
+# how a per-AV field of avs.parquet becomes the run's, over the run's AVs, where the rule by type
+# (how_to_combine) does not fit
 AGGREGATE = {
     "merged": "all",  # every AV merged (true when there were none)
-    "stopped_on_ramp": "any",
-    "collisions": "sum",  # a collision between two AVs counts for each
-    "sumo_collisions": "sum",
-    "project_collisions": "sum",
-    "av_caused_collisions": "sum",
-    "other_caused_collisions": "sum",
-    "sumo_av_collider": "sum",
-    "aborts": "sum",
-    "replans": "sum",
-    "commits": "sum",
-    "av_ttc_conflicts": "sum",
-    "decision_time_s": "mean",
-    "lane_change_start_s": "mean",
-    "lane_change_end_s": "mean",
-    "lane_change_duration_s": "mean",
-    "merge_x_m": "mean",
-    "mean_speed_mps": "mean",
-    "std_speed_mps": "mean",
-    "ramp_stop_x_m": "mean",
-    "min_ttc_s": "min",
     "ramp_overrun_m": "max",
 }
 EMPTY = {"all": True, "any": False, "sum": 0, "mean": math.nan, "min": math.inf, "max": 0.0}
+
+
+def how_to_combine(name: str, kind: type) -> str:
+    """:data:`AGGREGATE`'s rule for a per-AV field, or one by its type (a field added to the
+    summary since: a minimum for ``min_*``, else a mean; counts summed; flags any)."""
+    if name in AGGREGATE:
+        return AGGREGATE[name]
+    if kind is bool:
+        return "any"
+    if kind is int:
+        return "sum"
+    if kind is float:
+        return "min" if name.startswith("min_") else "mean"
+    return "listed" if kind is list else "first"
 
 
 def _combine(values: pd.Series, how: str) -> Any:
@@ -80,25 +75,34 @@ def aggregate_avs(
     sc: Scenario, spec: RunSpec, avs: pd.DataFrame, *, timing: Timing, measures: dict[str, Any]
 ) -> RunSummary:
     """The run's :class:`RunSummary` from ``avs.parquet`` and :func:`traffic_measures`."""
-    fields = {k: _combine(avs[k] if k in avs else pd.Series(dtype=float), how) for k, how in AGGREGATE.items()}
+    kinds = summary_columns()
+    fields: dict[str, Any] = {}
+    for name in av_fields():
+        how = how_to_combine(name, kinds[name])
+        if how == "listed":
+            fields[name] = _listed(avs, name)
+        elif how == "first":
+            fields[name] = ""
+        else:
+            fields[name] = _combine(avs[name] if name in avs else pd.Series(dtype=float), how)
     worst = avs.sort_values("min_ttc_s").iloc[0] if not avs.empty and math.isfinite(fields["min_ttc_s"]) else None
 
     def count(col: str) -> int:
         return int(avs[col].astype(bool).to_numpy().sum()) if not avs.empty else 0
 
+    fields.update(
+        min_ttc_fv_s=math.inf,  # no FV and no RV in a traffic run
+        ttc_fv_at_lane_change_start_s=math.nan,
+        min_ttc_rv_s=math.inf,
+        duration_s=sc.run.warmup_s + sc.run.measure_s,
+        min_ttc_partner="" if worst is None else f"{worst['av_id']}/{worst['min_ttc_partner']}",
+        ramp_stop_room_m=sc.road.ramp_length_m - fields["ramp_stop_x_m"],
+    )
     return RunSummary(
         **run_identity(sc, spec),
         fv_id="",
         rv_id="",
-        collision_partners=_listed(avs, "collision_partners"),
-        min_ttc_fv_s=math.inf,
-        ttc_fv_at_lane_change_start_s=math.nan,
         end_reason="window_end",
-        duration_s=sc.run.warmup_s + sc.run.measure_s,
-        min_ttc_rv_s=math.inf,
-        min_ttc_partner="" if worst is None else f"{worst['av_id']}/{worst['min_ttc_partner']}",
-        contact_kinds=_listed(avs, "contact_kinds"),
-        ramp_stop_room_m=sc.road.ramp_length_m - fields["ramp_stop_x_m"],
         timing=timing,
         experiment="traffic",
         av_count=len(avs),

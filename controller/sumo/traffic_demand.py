@@ -83,8 +83,12 @@ def _with_param(vtype_line: str, key: str, value: str) -> str:
     return f'{vtype_line[:-2]}>\n        <param key="{key}" value="{value}"/>\n    </vType>'
 
 
-def background_types(sc: Scenario) -> list[str]:
-    """The ``human`` vType distribution (see :class:`controller.config.BackgroundConfig`)."""
+def background_types(sc: Scenario, *, instant_lane_change: bool = False) -> list[str]:
+    """The ``human`` vType distribution (see :class:`controller.config.BackgroundConfig`).
+
+    ``instant_lane_change``: the run turns on SUMO's continuous lane change for its AVs (a method
+    with a ``lane_change_duration_s``); the option is global, so the humans get a lateral speed that
+    crosses a lane within one step, and change lanes as they do without it."""
     b, d = sc.background, sc.demand
     taus = _quantiles(b.tau_s, b.tau_dev_s, b.types, 0.1)
     accels = _quantiles(b.accel_mps2, b.accel_dev_mps2, b.types, 0.1)
@@ -106,13 +110,18 @@ def background_types(sc: Scenario) -> list[str]:
             "probability": f"{1.0 / b.types:.6g}",
             "color": "0.8,0.8,0.8",
         }
+        if instant_lane_change:
+            attrs["maxSpeedLat"] = f"{2.0 * sc.road.lane_width_m / sc.run.step_s:g}"
         lines.append("    " + _vtype(f"{HUMAN_TYPE}_{i}", sc, extra=attrs))
     lines.append("    </vTypeDistribution>")
     return lines
 
 
-def traffic_routes_xml(sc: Scenario, layout: MergeLayout, *, seed: int, sumo_drives: bool) -> str:
-    """The routes file of one traffic run of ``sc`` with ``seed`` (``sumo_drives``: the method lets SUMO drive)."""
+def traffic_routes_xml(
+    sc: Scenario, layout: MergeLayout, *, seed: int, sumo_drives: bool, instant_lane_change: bool = False
+) -> str:
+    """The routes file of one traffic run of ``sc`` with ``seed`` (``sumo_drives``: the method lets SUMO
+    drive; ``instant_lane_change``: see :func:`background_types`)."""
     d, share = sc.demand, sc.fleet.av_share
     av_factor = f"{sc.vehicle.max_speed_mps / sc.road.speed_limit_mps:.6g}"  # as in the paper experiment
     sumo_factor = f"{sc.av.desired_speed_mps / sc.road.speed_limit_mps:.6g}"
@@ -135,7 +144,7 @@ def traffic_routes_xml(sc: Scenario, layout: MergeLayout, *, seed: int, sumo_dri
         f"<!-- scenario {sc.name}, traffic experiment: main {d.main_veh_per_h:g} veh/h, ramp {d.ramp_veh_per_h:g} "
         f"veh/h of which a share {share:g} AVs, {d.arrivals} arrivals -->",
         "<routes>",
-        *background_types(sc),
+        *background_types(sc, instant_lane_change=instant_lane_change),
         *av_types,
         *(f'    <route id="{ROUTES[k]}" edges="{" ".join(layout.route(k))}"/>' for k in (Lane.MAIN, Lane.RAMP)),
         *vehicles,
@@ -145,7 +154,10 @@ def traffic_routes_xml(sc: Scenario, layout: MergeLayout, *, seed: int, sumo_dri
     return "\n".join(lines)
 
 
-def write_traffic_routes(sc: Scenario, layout: MergeLayout, path: Path, *, seed: int, sumo_drives: bool) -> Path:
+def write_traffic_routes(
+    sc: Scenario, layout: MergeLayout, path: Path, *, seed: int, sumo_drives: bool, instant_lane_change: bool = False
+) -> Path:
     path = Path(path)
-    path.write_text(traffic_routes_xml(sc, layout, seed=seed, sumo_drives=sumo_drives), encoding="utf-8")
+    xml = traffic_routes_xml(sc, layout, seed=seed, sumo_drives=sumo_drives, instant_lane_change=instant_lane_change)
+    path.write_text(xml, encoding="utf-8")
     return path

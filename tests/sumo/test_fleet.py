@@ -198,3 +198,28 @@ def test_fleet_is_the_ramp_flow_thinned(runs: dict[str, Path]) -> None:
     assert avs + humans > 15
     assert 0.25 < avs / (avs + humans) < 0.75
     assert math.isfinite(_summary(runs["a"])["mean_speed_mps"])
+
+
+def test_a_sumo_method_with_a_continuous_lane_change(
+    traffic: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A SUMO-driven method with ``lane_change_duration_s`` (as the continuous SUMO baseline) gets
+    SUMO's continuous lane change for its AVs, while the humans keep theirs within one step."""
+    from controller.methods import registry
+    from controller.methods.sumo_native import SumoMethod
+
+    class Continuous(SumoMethod):
+        name = "sumo_continuous_test"
+        lane_change_duration_s = 3.0
+
+    monkeypatch.setitem(registry.METHODS, Continuous.name, Continuous)
+    sc = traffic.with_values({"run.measure_s": 60.0})
+    run_to_dir(sc, RunSpec(distance_m=0.0, seed=2, method=Continuous.name), tmp_path / "c")
+    steps = pd.read_parquet(tmp_path / "c" / "steps.parquet")
+    between = steps[(steps["av_y_m"] > -3.4) & (steps["av_y_m"] < -0.1)]
+    per_av = between.groupby("av_id").size()
+    assert len(per_av) >= 2 and (per_av >= 20).all()  # ~3 s of lateral motion each, not one step
+    routes = ET.parse(tmp_path / "c" / "demand.rou.xml").getroot()
+    humans = routes.find("vTypeDistribution").findall("vType")
+    assert {float(t.get("maxSpeedLat")) for t in humans} == {2.0 * sc.road.lane_width_m / sc.run.step_s}
+    assert _summary(tmp_path / "c")["av_caused_collisions"] == 0
