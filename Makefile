@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results/paper
 
-.PHONY: install run test lint test-fast net stress bench sysdeps clean traffic lab
+.PHONY: install run test lint test-fast mutation net stress bench sysdeps clean traffic lab
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -25,8 +25,8 @@ sysdeps:
 # the sweep exits 1 when some runs failed: they are recorded, the figures still follow
 run: install
 	$(BIN)/rampctl sweep scenarios/paper.toml --out $(RESULTS) --resume || [ $$? -eq 1 ]
-	$(BIN)/rampctl trajectories scenarios/paper.toml --out $(RESULTS)/trajectories
-	$(BIN)/rampctl figures $(RESULTS)
+	$(BIN)/rampctl trajectories scenarios/paper.toml --sweep $(RESULTS) --out $(RESULTS)/trajectories --force
+	$(BIN)/rampctl figures $(RESULTS) --force
 
 # ruff (lint and format) and mypy (strict on controller/domain and controller/planning)
 # the traffic study (docs/traffic.md): main flows x AV shares x methods x seeds, figures, report, notebook
@@ -54,6 +54,10 @@ test: install sysdeps lint
 # the unit tests only (tests/unit): no SUMO, under a minute
 test-fast: install
 	$(BIN)/python -m pytest -q tests/unit
+
+# targeted mutants (tests/mutation/mutants.py) on a temporary copy; prints each verdict and the kill rate
+mutation: install
+	$(BIN)/python -m tests.mutation
 
 net: install
 	$(BIN)/rampctl net

@@ -6,7 +6,8 @@ Verdict rule, the same for every row of a kind (the paper gives no error bars):
   of that quantity (decision time 0.10 s; speed 0.46 m/s proposed, 0.14 m/s APF);
 - a standard deviation agrees when within +-50 % of the paper's;
 - "no collisions", "TTC above 3 s", rankings and "faster than APF" agree only when they
-  hold in every run / exactly.
+  hold in every run / exactly; a ranking is a method's most frequent rank over the start
+  states of ``rampctl trajectories``, where values within 2 % are tied.
 
 "no data" when the sweep holds nothing to measure (e.g. no APF runs).
 """
@@ -18,17 +19,21 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import cast
 
+import numpy as np
 import pandas as pd
 
 from analysis.metrics import (
+    PAPER_DECISION,
+    PET_WARN_S,
     TTC_SAFE_S,
     Stats,
     collision_runs,
-    curvature_ranks,
     decision_times_s,
+    lane_change_ttc_s,
     mean_speeds_mps,
     ok_runs,
-    ttc_at_lane_change_start_s,
+    rank_distribution,
+    state_ranks,
 )
 
 AGREES, DIFFERS, NO_DATA = "agrees", "differs", "no data"
@@ -80,8 +85,12 @@ def _stat_rows(
     return rows
 
 
-def headline_claims(runs: pd.DataFrame, trajectories: pd.DataFrame | None) -> list[ClaimResult]:
-    """Every headline number of the paper next to the sweep's."""
+def headline_claims(
+    runs: pd.DataFrame, trajectory_states: pd.DataFrame | None, pet: pd.DataFrame | None = None
+) -> list[ClaimResult]:
+    """Every headline number of the paper next to the sweep's; ``trajectory_states``: the
+    curvature comparison over many start states (``rampctl trajectories``); ``pet``: the
+    post-encroachment time of each run (:func:`analysis.metrics.merge_pet`)."""
     rows: list[ClaimResult] = []
     n_prop = len(ok_runs(runs, "proposed"))
 
@@ -92,8 +101,8 @@ def headline_claims(runs: pd.DataFrame, trajectories: pd.DataFrame | None) -> li
         "s",
         Stats.of(dt),
         f"{len(dt)} of {n_prop} proposed runs decided",
-        {"mean": 1.24, "median": 1.25, "std": 0.10, "min": 1.12, "max": 1.37},
-        0.10,
+        {k: getattr(PAPER_DECISION, k) for k in ("mean", "median", "std", "min", "max")},
+        PAPER_DECISION.std,
     )
 
     n_coll = collision_runs(runs, "proposed") if n_prop else math.nan
@@ -111,35 +120,7 @@ def headline_claims(runs: pd.DataFrame, trajectories: pd.DataFrame | None) -> li
         )
     )
 
-    ttc = ttc_at_lane_change_start_s(runs, "proposed")
-    share = float((ttc > TTC_SAFE_S).mean() * 100.0) if len(ttc) else math.nan
-    ttc_min = float(ttc.min()) if len(ttc) else math.nan
-    rows.append(
-        ClaimResult(
-            "ttc_at_lane_change_start_above_3s_pct",
-            "Runs with TTC to the FV > 3 s at the lane-change start",
-            "%",
-            100.0,
-            '100 ("above 3 s")',
-            share,
-            "exactly 100 %",
-            _holds(share, lambda v: v >= 100.0 - 1e-9),
-            f"{len(ttc)} proposed runs that started a lane change",
-        )
-    )
-    rows.append(
-        ClaimResult(
-            "ttc_at_lane_change_start_min_s",
-            "Smallest TTC to the FV at the lane-change start",
-            "s",
-            TTC_SAFE_S,
-            "> 3",
-            ttc_min,
-            "> 3 s",
-            _holds(ttc_min, lambda v: v > TTC_SAFE_S),
-            f"{len(ttc)} proposed runs; inf = never on a collision course",
-        )
-    )
+    rows += _safety_rows(runs, pet)
 
     speeds = {}
     for method, label, mean, std in (("proposed", "Proposed", 22.27, 0.46), ("apf", "APF", 17.94, 0.14)):
@@ -169,38 +150,101 @@ def headline_claims(runs: pd.DataFrame, trajectories: pd.DataFrame | None) -> li
         )
     )
 
-    if trajectories is not None and len(trajectories):
-        ranks = curvature_ranks(trajectories).set_index("method")
-        q = float(cast(float, ranks.loc["quintic", "mean_rank"])) if "quintic" in ranks.index else math.nan
-        b = float(cast(float, ranks.loc["bezier", "peak_rank"])) if "bezier" in ranks.index else math.nan
-        n = f"{len(ranks)} trajectory methods"
-    else:
-        q = b = math.nan
-        n = "no rampctl trajectories output"
+    rows += _curvature_rows(trajectory_states)
+    return rows
+
+
+def _safety_rows(runs: pd.DataFrame, pet: pd.DataFrame | None) -> list[ClaimResult]:
+    """The paper's "TTC above 3 s" with a TTC that can fail: to every neighbour, at the
+    lane-change start and over the whole manoeuvre (inf only when no vehicle in range is
+    ever on a collision course, which the basis counts); and the merge's PET against a
+    threshold of ours."""
+    started = ok_runs(runs, "proposed")
+    started = started[np.isfinite(started["lane_change_start_s"].astype(float))]
+    at_start = lane_change_ttc_s(runs, "proposed", "ttc_at_lane_change_start_s")
+    over = lane_change_ttc_s(runs, "proposed", "min_ttc_lane_change_s")
+    n, n_inf = len(over), int(np.isinf(over).sum())
+    basis = f"{n} proposed lane changes, {n_inf} never on a collision course with any vehicle in range (inf)"
+    share = float((over > TTC_SAFE_S).mean() * 100.0) if n else math.nan
+    smallest_at_start = float(at_start.min()) if len(at_start) else math.nan
+    smallest_over = float(over.min()) if n else math.nan
+    above = "> 3 s"
+    rows = [
+        ClaimResult(
+            "ttc_at_lane_change_start_min_s",
+            "Smallest 2-D TTC to any neighbour at the lane-change start",
+            "s",
+            TTC_SAFE_S,
+            "> 3",
+            smallest_at_start,
+            above,
+            _holds(smallest_at_start, lambda v: v > TTC_SAFE_S),
+            basis,
+        ),
+        ClaimResult(
+            "ttc_lane_change_above_3s_pct",
+            "Lane changes whose 2-D TTC to every neighbour stays > 3 s from start to end",
+            "%",
+            100.0,
+            '100 ("above 3 s")',
+            share,
+            "exactly 100 %",
+            _holds(share, lambda v: v >= 100.0 - 1e-9),
+            basis,
+        ),
+        ClaimResult(
+            "ttc_lane_change_min_s",
+            "Smallest 2-D TTC to any neighbour over the lane change",
+            "s",
+            TTC_SAFE_S,
+            "> 3",
+            smallest_over,
+            above,
+            _holds(smallest_over, lambda v: v > TTC_SAFE_S),
+            basis,
+        ),
+    ]
+    p = pet[pet["run_id"].isin(started["run_id"])]["pet_s"].astype(float).dropna() if pet is not None else None
+    share_pet = float((p >= PET_WARN_S).mean() * 100.0) if p is not None and len(p) else math.nan
     rows.append(
         ClaimResult(
-            "quintic_mean_curvature_rank",
-            "Rank of the quintic's mean |curvature| (1 = lowest)",
-            "rank",
-            2.0,
-            "2 (second-lowest)",
-            q,
-            "exactly 2",
-            _holds(q, lambda v: v == 2),
-            n,
+            "pet_merge_above_1s_pct",
+            f"Merges with a PET >= {PET_WARN_S:g} s (paper: 'safe'; the threshold is ours)",
+            "%",
+            100.0,
+            "100 (no conflict)",
+            share_pet,
+            "exactly 100 %",
+            _holds(share_pet, lambda v: v >= 100.0 - 1e-9),
+            f"{len(p) if p is not None else 0} proposed merges (FCD); median PET "
+            f"{float(p.median()) if p is not None and len(p) else math.nan:.2f} s",
         )
     )
-    rows.append(
-        ClaimResult(
-            "bezier_peak_curvature_rank",
-            "Rank of Bezier's peak |curvature| (1 = sharpest)",
-            "rank",
-            1.0,
-            "1 (sharpest peaks)",
-            b,
-            "exactly 1",
-            _holds(b, lambda v: v == 1),
-            n,
-        )
-    )
+    return rows
+
+
+def _rank_basis(dist: pd.DataFrame, method: str, source: str) -> str:
+    r = {c: int(cast(int, dist.at[method, c])) for c in dist.columns if c != "modal_rank"}
+    counts = ", ".join(f"#{c[5:]}: {n}" for c, n in r.items() if c.startswith("rank_") and n)
+    return f"most frequent over {r['states']} {source} ({counts}; tied within 2 % in {r['tied']})"
+
+
+def _curvature_rows(per_state: pd.DataFrame | None) -> list[ClaimResult]:
+    """The paper's two curvature claims, over the start states of ``rampctl trajectories``:
+    a method's rank in each state (ties within 2 %), then its most frequent rank."""
+    specs = (
+        ("quintic_mean_curvature_rank", "Rank of the quintic's mean |curvature| (1 = lowest)", "quintic",
+         "mean_abs_curvature_1pm", False, 2.0, "2 (second-lowest)"),
+        ("bezier_peak_curvature_rank", "Rank of Bezier's peak |curvature| (1 = sharpest)", "bezier",
+         "max_abs_curvature_1pm", True, 1.0, "1 (sharpest peaks)"),
+    )  # fmt: skip
+    rows = []
+    for key, label, method, column, descending, paper, paper_text in specs:
+        measured, basis = math.nan, "no rampctl trajectories output (trajectory_states.parquet)"
+        if per_state is not None and len(per_state) and method in set(per_state["method"]):
+            dist = rank_distribution(state_ranks(per_state, column, descending=descending))
+            measured = float(cast(float, dist.loc[method, "modal_rank"]))
+            basis = _rank_basis(dist, method, "start states")
+        verdict = NO_DATA if math.isnan(measured) else AGREES if measured == paper else DIFFERS
+        rows.append(ClaimResult(key, label, "rank", paper, paper_text, measured, f"exactly {paper:g}", verdict, basis))
     return rows

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from analysis.figures_baselines import fig4_trajectories_curvature, fig5_mean_curvature
+from analysis.figures_baselines import fig4_trajectories_curvature, fig5_curvature_ranks
 from analysis.figures_fleet import (
     fig_traffic_conflicts,
     fig_traffic_delay,
@@ -23,11 +23,18 @@ from analysis.figures_fleet import (
     fig_traffic_throughput,
 )
 from analysis.figures_planner import fig2_trajectory, fig3_loss_landscapes
-from analysis.figures_sweep import fig6_decision_times, fig7_ttc_from_start, fig8_ttc_from_lane_change, fig9_mean_speed
+from analysis.figures_sweep import (
+    fig6_decision_times,
+    fig7_ttc_from_start,
+    fig8_ttc_from_lane_change,
+    fig9_mean_speed,
+    fig12_distributions,
+)
 from analysis.figures_traffic import fig10_time_space, fig11_traffic_behind
 from analysis.load import MissingData, SweepData
 from analysis.report import FigureNote
-from analysis.style import FORMATS, save, styled
+from analysis.style import ALL_FORMATS, FORMATS, save, styled
+from controller.files import staged_dir
 
 
 @dataclass(frozen=True)
@@ -46,7 +53,11 @@ FIGURES = (
         "Fig. 4: the five lane-change trajectories and their curvature",
         fig4_trajectories_curvature,
     ),
-    FigureSpec("fig5_mean_curvature", "Fig. 5: mean curvature per trajectory method", fig5_mean_curvature),
+    FigureSpec(
+        "fig5_curvature_ranks",
+        "Fig. 5: curvature and jerk ranks of the trajectory methods over many start states",
+        fig5_curvature_ranks,
+    ),
     FigureSpec("fig6_decision_time", "Fig. 6: lane-change decision time over the sweep", fig6_decision_times),
     FigureSpec("fig7_ttc_from_start", "Fig. 7: TTC to the FV from the AV's start, mean and std", fig7_ttc_from_start),
     FigureSpec(
@@ -60,6 +71,11 @@ FIGURES = (
         "fig11_traffic_behind",
         "Delay and braking of the vehicles behind the AV (not in the paper)",
         fig11_traffic_behind,
+    ),
+    FigureSpec(
+        "fig12_distributions",
+        "Distributions per method: mean speed, decision time, lane-change start and duration, PET (not in the paper)",
+        fig12_distributions,
     ),
     FigureSpec("traffic_delay", "Delay of main-lane and ramp vehicles against main flow", fig_traffic_delay, "traffic"),
     FigureSpec("traffic_throughput", "Throughput against main flow and inflow", fig_traffic_throughput, "traffic"),
@@ -93,17 +109,26 @@ def write_figures(
     """Draw every figure (or those named in ``only``) into ``out_dir`` (default ``SWEEP_DIR/figures``)."""
     out = Path(out_dir) if out_dir is not None else data.root / "figures"
     notes = []
-    for spec in FIGURES:
-        if only and spec.name not in only or spec.experiment != data.experiment:
-            continue
-        with styled():
-            try:
-                fig = spec.draw(data)
-            except MissingData as exc:
-                for ext in formats:  # an earlier run's file would show data this sweep does not have
-                    (out / f"{spec.name}.{ext}").unlink(missing_ok=True)
-                notes.append(FigureNote(spec.name, spec.title, (), f"skipped: {exc}"))
+    # drawn into a temporary directory that then replaces ``out`` whole; with ``only``, the
+    # other figures of an earlier ``out`` are carried over (an earlier file of a figure
+    # skipped now is not: it would show data this sweep does not have)
+    with staged_dir(out, carry_over=lambda entry: bool(only) and entry.stem not in only) as stage:
+        for spec in FIGURES:
+            if only and spec.name not in only or spec.experiment != data.experiment:
                 continue
-            paths = save(fig, out, spec.name, formats)
-        notes.append(FigureNote(spec.name, spec.title, tuple(os.path.relpath(p, data.root) for p in paths)))
+            with styled():
+                try:
+                    fig = spec.draw(data)
+                except MissingData as exc:
+                    notes.append(FigureNote(spec.name, spec.title, (), f"skipped: {exc}"))
+                    continue
+                paths = save(fig, stage, spec.name, formats)
+            files = tuple(os.path.relpath(out / p.name, data.root) for p in paths)
+            notes.append(FigureNote(spec.name, spec.title, files))
     return notes
+
+
+def is_figure_file(name: str) -> bool:
+    """A file name :func:`write_figures` writes (``<figure>.<format>``)."""
+    stem, _, ext = name.rpartition(".")
+    return ext in ALL_FORMATS and any(spec.name == stem for spec in FIGURES)

@@ -155,7 +155,7 @@ def fig_traffic_speed_field(data: SweepData) -> Figure:
     runs = representative_runs(data)
     table = traffic_runs(data).set_index("run_id")
     layout = data.layout
-    x0, x1 = -200.0, layout.ramp_length_m + 200.0  # the merge area: 200 m either side of the ramp
+    x0, x1 = -200.0, layout.road.ramp_length_m + 200.0  # the merge area: 200 m either side of the ramp
     fields = {g: speed_field(data.run_fcd(rid), x0_m=x0, x1_m=x1) for g, rid in runs.items()}
     fields = {g: f for g, f in fields.items() if not f.empty}
     if not fields:
@@ -171,7 +171,7 @@ def fig_traffic_speed_field(data: SweepData) -> Figure:
         mesh = ax.pcolormesh(
             np.append(xs, xs[-1] + dx), np.append(ts, ts[-1] + dt), field.to_numpy(), cmap=SPEED_CMAP, norm=norm
         )
-        for x in (0.0, layout.ramp_length_m):
+        for x in (0.0, layout.road.ramp_length_m):
             ax.axvline(x, color=PAPER_COLOR, lw=0.8, ls="--")
         rid = runs[g]
         ax.set_title(f"{g} (seed {int(table['seed'].loc[rid])})")

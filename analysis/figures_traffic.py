@@ -15,7 +15,7 @@ from matplotlib.lines import Line2D
 
 from analysis.load import MissingData, SweepData, representative_run
 from analysis.metrics import ROAD_END_MARGIN_M
-from analysis.style import PAPER_COLOR, VEHICLE_COLORS, method_color, method_label
+from analysis.style import PAPER_COLOR, VEHICLE_COLORS, box_and_points, method_color, method_label
 from analysis.traffic import HARD_BRAKE_MPS2, follower_metrics, followers, time_space
 from controller.domain.ids import AV_ID
 
@@ -75,11 +75,11 @@ def fig10_time_space(data: SweepData) -> Figure:
         if frames[m].empty:
             continue
         lc = draw_time_space(ax, frames[m], norm)
-        ax.axhline(data.layout.ramp_length_m, color=PAPER_COLOR, ls="--", lw=0.8)
+        ax.axhline(data.layout.road.ramp_length_m, color=PAPER_COLOR, ls="--", lw=0.8)
         ax.set_title(f"{method_label(m)}: {rid}", color=method_color(m))
         ax.set_xlabel("time since the AV's start [s]")
         ax.set_xlim(left=0)
-        ax.set_ylim(0, data.layout.main_length_m)
+        ax.set_ylim(0, data.layout.road.main_length_m)
     axes[0].set_ylabel("x along the road [m] (dashed: ramp end)")
     axes[0].legend(
         handles=[
@@ -112,13 +112,7 @@ def fig11_traffic_behind(data: SweepData) -> Figure:
     rng = np.random.default_rng(0)
     for ax, (col, ylabel, title) in zip(axes, panels):
         values = [per_run.loc[per_run["method"] == m, col].dropna().to_numpy() for m in methods]
-        box = ax.boxplot(values, positions=range(len(methods)), widths=0.5, patch_artist=True, showfliers=False)
-        for patch, m in zip(box["boxes"], methods):
-            patch.set(facecolor=method_color(m), alpha=0.35, edgecolor=method_color(m))
-        for med in box["medians"]:
-            med.set(color="black")
-        for i, (m, v) in enumerate(zip(methods, values)):
-            ax.scatter(i + rng.uniform(-0.12, 0.12, v.size), v, s=10, color=method_color(m), alpha=0.7, zorder=3)
+        box_and_points(ax, values, [method_color(m) for m in methods], rng=rng)
         ax.set_xticks(range(len(methods)), [method_label(m) for m in methods])
         ax.set_ylabel(ylabel)
         ax.set_title(title)
@@ -148,7 +142,7 @@ def follower_speeds(data: SweepData) -> Figure:
         ids = follow.loc[follow["run_id"] == rid, "vehicle_id"]
         for vid, v in ts[ts["vehicle_id"].isin(ids)].groupby("vehicle_id"):
             ax.plot(v["t_rel_s"], v["speed_mps"], lw=1.0, color=colors[vid], label=str(vid))
-        av = ts[(ts["vehicle_id"] == AV_ID) & (ts["x_m"] < data.layout.main_length_m - ROAD_END_MARGIN_M)]
+        av = ts[(ts["vehicle_id"] == AV_ID) & (ts["x_m"] < data.layout.road.main_length_m - ROAD_END_MARGIN_M)]
         ax.plot(av["t_rel_s"], av["speed_mps"], color=VEHICLE_COLORS["av"], lw=2.2, label="AV")
         ax.set_title(f"{method_label(m)}: {rid}", color=method_color(m))
         ax.set_xlabel("time since the AV's start [s]")

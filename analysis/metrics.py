@@ -20,6 +20,9 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
+from controller.baselines.compare import TIE_REL_TOL, tolerant_ranks
+from controller.domain.ids import AV_ID
+
 TTC_CAP_S = 10.0  # TTC above this (and inf) is plotted and averaged as this: no conflict
 TTC_SAFE_S = 3.0  # the paper's warning threshold (its ref. [das2019defining])
 LATERAL_JUMP_M = 1.0  # a lateral move this large in one step is a jump (SUMO's instant lane change)
@@ -49,6 +52,30 @@ class Stats:
         return asdict(self)
 
 
+BIMODAL_BC = 5.0 / 9.0  # Sarle's bimodality coefficient of a uniform distribution: above it, two groups
+
+
+def bimodality_coefficient(values: pd.Series | np.ndarray | list[float]) -> float:
+    """Sarle's bimodality coefficient of the finite values, (g^2 + 1) / (k + 3 (n-1)^2 /
+    ((n-2)(n-3))) with g the sample skewness and k the sample excess kurtosis (both
+    bias-corrected; Pfister et al., Front. Psychol. 4:700, 2013). Above 5/9 (a uniform
+    distribution) the values suggest two groups, which a mean and std hide. NaN for fewer
+    than 4 values or no spread."""
+    from scipy.stats import kurtosis, skew
+
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    n = v.size
+    if n < 4 or np.ptp(v) <= 1e-12 * max(1.0, float(np.abs(v).max())):
+        return math.nan
+    g, k = float(skew(v, bias=False)), float(kurtosis(v, bias=False))
+    return float((g * g + 1.0) / (k + 3.0 * (n - 1) ** 2 / ((n - 2) * (n - 3))))
+
+
+# the paper's decision-time distribution (Section VI): all it gives of it
+PAPER_DECISION = Stats(n=0, mean=1.24, median=1.25, std=0.10, min=1.12, max=1.37)
+
+
 def ok_runs(runs: pd.DataFrame, method: str | None = None) -> pd.DataFrame:
     sel = runs[runs["status"] == "ok"]
     return sel if method is None else sel[sel["method"] == method]
@@ -65,12 +92,13 @@ def mean_speeds_mps(runs: pd.DataFrame, method: str) -> pd.Series:
     return ok_runs(runs, method)["mean_speed_mps"].astype(float)
 
 
-def ttc_at_lane_change_start_s(runs: pd.DataFrame, method: str) -> pd.Series:
-    """TTC to the FV when the lane change started, for runs whose lane change started;
-    null (no collision course) becomes inf."""
+def lane_change_ttc_s(runs: pd.DataFrame, method: str, column: str = "min_ttc_lane_change_s") -> pd.Series:
+    """A lane-change TTC column of ``runs.parquet`` (e.g. ``min_ttc_lane_change_s``, the 2-D
+    TTC to every neighbour minimised over the manoeuvre, or ``ttc_at_lane_change_start_s``)
+    for the complete runs whose lane change started; null (no collision course) becomes inf."""
     r = ok_runs(runs, method)
     r = r[np.isfinite(r["lane_change_start_s"].astype(float))]
-    return r["ttc_fv_at_lane_change_start_s"].astype(float).fillna(math.inf)
+    return r[column].astype(float).fillna(math.inf)
 
 
 def collision_runs(runs: pd.DataFrame, method: str) -> int:
@@ -170,10 +198,109 @@ def ssm_metrics(ssm: pd.DataFrame, run_ids: pd.Series) -> pd.DataFrame:
     return out
 
 
+# -- post-encroachment time at the merge, from FCD -------------------------------------------
+PET_WARN_S = 1.0  # PET below this: a serious conflict (a common threshold; not the paper's)
+STOP_SPEED_MPS = 0.1  # slower than this: standing (no extrapolation)
+PET_COLUMNS = ["run_id", "pet_lead_s", "pet_follow_s", "pet_s", "pet_partner", "merge_conflict_x_m"]
+
+
+def _time_at_x(t: np.ndarray, x: np.ndarray, v: np.ndarray, target: float) -> float:
+    """When a forward-moving point at ``x`` (samples at ``t``, speeds ``v``) first reaches
+    ``target``: interpolated between samples, extrapolated at the first or last speed
+    outside them (inf when it stands still there)."""
+    x = np.maximum.accumulate(x)  # SUMO's vehicles never reverse; guards against rounding
+    i = int(np.searchsorted(x, target))
+    if i == 0:
+        return float(t[0] - (x[0] - target) / v[0]) if v[0] > STOP_SPEED_MPS else -math.inf
+    if i == len(x):
+        return float(t[-1] + (target - x[-1]) / v[-1]) if v[-1] > STOP_SPEED_MPS else math.inf
+    f = (target - x[i - 1]) / (x[i] - x[i - 1])
+    return float(t[i - 1] + f * (t[i] - t[i - 1]))
+
+
+def merge_pet(
+    fcd: pd.DataFrame, *, main_lane_y_m: float, ramp_lane_y_m: float, vehicle_length_m: float
+) -> pd.DataFrame:
+    """Per run: the post-encroachment time where the AV enters the main lane, from SUMO's FCD
+    (front bumpers; every vehicle ``vehicle_length_m`` long).
+
+    The conflict point is x_c, the AV's front bumper when it crosses the lane line (the
+    middle between the lane centres), at t_c (both interpolated between the 0.1 s records).
+    For each vehicle on the main lane at t_c: a leader (front ahead of x_c) gives
+    ``t_c - (when its rear passed x_c)``, a follower ``(when its front reaches x_c) - (when
+    the AV's rear leaves x_c)``, each clipped at 0 (0: both there at once, side by side);
+    times outside the record are extrapolated at the recorded speed. ``pet_lead_s`` and
+    ``pet_follow_s`` are the minima over leaders and followers (inf: none), ``pet_s`` the
+    smaller, ``pet_partner`` its vehicle. NaN for runs whose AV never crossed.
+    """
+    if fcd.empty:
+        return pd.DataFrame(columns=PET_COLUMNS)
+    line = 0.5 * (main_lane_y_m + ramp_lane_y_m)
+    side = 1.0 if main_lane_y_m > ramp_lane_y_m else -1.0
+    rows = []
+    for run_id, f in fcd[fcd["t_rel_s"] >= -1e-9].groupby("run_id", sort=False):
+        row: dict[str, object] = {"run_id": run_id, "pet_lead_s": math.nan, "pet_follow_s": math.nan}
+        row.update(pet_s=math.nan, pet_partner="", merge_conflict_x_m=math.nan)
+        by = {vid: g.sort_values("t_rel_s") for vid, g in f.groupby("vehicle_id", sort=False)}
+        av = by.pop(AV_ID, None)
+        if av is None:
+            rows.append(row)
+            continue
+        t, x, y, v = (av[c].to_numpy(dtype=float) for c in ("t_rel_s", "x_m", "y_m", "speed_mps"))
+        crossed = np.flatnonzero(side * (y - line) >= 0.0)
+        if not crossed.size or crossed[0] == 0:
+            rows.append(row)
+            continue
+        k = int(crossed[0])
+        frac = (line - y[k - 1]) / (y[k] - y[k - 1])
+        t_c, x_c = t[k - 1] + frac * (t[k] - t[k - 1]), x[k - 1] + frac * (x[k] - x[k - 1])
+        t_av_rear = _time_at_x(t, x - vehicle_length_m, v, x_c)
+        lead, follow = (math.inf, ""), (math.inf, "")
+        for vid, g in by.items():
+            tt, xx, yy, vv = (g[c].to_numpy(dtype=float) for c in ("t_rel_s", "x_m", "y_m", "speed_mps"))
+            if tt[0] > t_c or tt[-1] < t_c:
+                continue  # not on the road when the AV entered the lane
+            if side * (np.interp(t_c, tt, yy) - line) <= 0.0:
+                continue  # on the ramp lane
+            if np.interp(t_c, tt, xx) > x_c:
+                pet = t_c - _time_at_x(tt, xx - vehicle_length_m, vv, x_c)
+                lead = min(lead, (max(pet, 0.0), str(vid)))
+            else:
+                pet = _time_at_x(tt, xx, vv, x_c) - t_av_rear
+                follow = min(follow, (max(pet, 0.0), str(vid)))
+        best = min(lead, follow)
+        row.update(pet_lead_s=lead[0], pet_follow_s=follow[0], pet_s=best[0], pet_partner=best[1])
+        row["merge_conflict_x_m"] = x_c
+        rows.append(row)
+    return pd.DataFrame(rows, columns=PET_COLUMNS)
+
+
 # -- trajectory baselines (Figs 4-5) ----------------------------------------------------------
-def curvature_ranks(trajectories: pd.DataFrame) -> pd.DataFrame:
-    """Methods with their mean and peak |curvature| and rank (1 = lowest mean, 1 = sharpest peak)."""
-    t = trajectories[["method", "mean_abs_curvature_1pm", "max_abs_curvature_1pm"]].copy()
-    t["mean_rank"] = t["mean_abs_curvature_1pm"].rank(method="min").astype(int)
-    t["peak_rank"] = t["max_abs_curvature_1pm"].rank(method="min", ascending=False).astype(int)
-    return t.sort_values("mean_rank").reset_index(drop=True)
+def state_ranks(per_state: pd.DataFrame, column: str, *, descending: bool = False) -> pd.DataFrame:
+    """Per start state and method of ``rampctl trajectories`` (``trajectory_states.parquet``):
+    ``value`` of ``column``, its ``rank`` within the state (1 = lowest, or highest with
+    ``descending``) and ``tied``, both with differences under ``TIE_REL_TOL`` (2 %) as ties
+    (:func:`controller.baselines.compare.tolerant_ranks`)."""
+    parts = []
+    for state, r in per_state.groupby("state", sort=False):
+        ranks, tied = tolerant_ranks(r[column].astype(float).tolist(), rel_tol=TIE_REL_TOL, descending=descending)
+        parts.append(
+            pd.DataFrame({"state": state, "method": r["method"], "value": r[column], "rank": ranks, "tied": tied})
+        )
+    cols = ["state", "method", "value", "rank", "tied"]
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=cols)
+
+
+def rank_distribution(ranks: pd.DataFrame) -> pd.DataFrame:
+    """Per method (in first-seen order): ``states``, ``rank_1`` .. ``rank_n`` (how often it
+    took each rank), ``tied`` (states where it tied another) and ``modal_rank`` (the most
+    frequent rank, the better one when two are as frequent)."""
+    methods = list(dict.fromkeys(ranks["method"]))
+    n = len(methods)
+    rows = {}
+    for m in methods:
+        r = ranks[ranks["method"] == m]
+        counts = {f"rank_{k}": int((r["rank"] == k).sum()) for k in range(1, n + 1)}
+        modal = max(range(1, n + 1), key=lambda k: (counts[f"rank_{k}"], -k)) if len(r) else math.nan
+        rows[m] = {"states": len(r), **counts, "tied": int(r["tied"].sum()), "modal_rank": modal}
+    return pd.DataFrame.from_dict(rows, orient="index")

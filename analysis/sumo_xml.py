@@ -15,7 +15,19 @@ from typing import Any
 
 import pandas as pd
 
-from controller.sumo.measure import SSM_COLUMNS, read_detector, read_meandata, read_ssm, read_trips
+from controller.sumo.measure import (
+    E2_FILE,
+    EDGEDATA_FILE,
+    EMISSIONS_FILE,
+    LANEDATA_FILE,
+    LOOPS_FILE,
+    SSM_COLUMNS,
+    read_detector,
+    read_meandata,
+    read_ssm,
+    read_trips,
+)
+from controller.sumo.sim import COLLISIONS, FCD, SSM, TRIPINFO
 
 FCD_COLUMNS = (
     "time_s",
@@ -197,16 +209,16 @@ def read_collisions(path: Path) -> pd.DataFrame:
 
 
 READERS: dict[str, tuple[str, Callable[[Path], pd.DataFrame]]] = {
-    "fcd": ("fcd.xml", read_fcd),
-    "ssm": ("ssm.xml", read_ssm),
-    "tripinfo": ("tripinfo.xml", read_tripinfo),
-    "collisions": ("collisions.xml", read_collisions),
+    "fcd": (FCD, read_fcd),
+    "ssm": (SSM, read_ssm),
+    "tripinfo": (TRIPINFO, read_tripinfo),
+    "collisions": (COLLISIONS, read_collisions),
     # the traffic experiment's measurements (controller.sumo.measure), under SUMO's attribute names
-    "loops": ("loops.xml", read_detector),
-    "e2": ("e2.xml", read_detector),
-    "edgedata": ("edgedata.xml", read_meandata),
-    "lanedata": ("lanedata.xml", read_meandata),
-    "edge_emissions": ("edge_emissions.xml", read_meandata),
+    "loops": (LOOPS_FILE, read_detector),
+    "e2": (E2_FILE, read_detector),
+    "edgedata": (EDGEDATA_FILE, read_meandata),
+    "lanedata": (LANEDATA_FILE, read_meandata),
+    "edge_emissions": (EMISSIONS_FILE, read_meandata),
 }
 
 __all__ = ["READERS", "SSM_COLUMNS", "read_collisions", "read_fcd", "read_ssm", "read_tripinfo"]

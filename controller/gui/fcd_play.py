@@ -23,6 +23,7 @@ import pandas as pd
 
 from controller.config import Scenario
 from controller.domain.ids import AV_ID
+from controller.domain.road import RoadGeometry
 from controller.errors import InputError
 from controller.gui.overlay import Frame, GuiOverlay
 from controller.sumo.demand import HUMAN_TYPE, routes_xml
@@ -46,8 +47,9 @@ class FcdStep:
     vehicles: tuple[FcdVehicle, ...]
 
 
-def load_fcd(path: Path) -> list[FcdStep]:
-    """All timesteps of an FCD file (read whole, so a broken file fails before SUMO starts)."""
+def load_fcd(path: Path, *, partial_ok: bool = False) -> list[FcdStep]:
+    """All timesteps of an FCD file (read whole, so a broken file fails before SUMO starts);
+    ``partial_ok``: a file cut short gives the timesteps before the cut."""
     steps: list[FcdStep] = []
     try:
         for _, el in ET.iterparse(path, events=("end",)):
@@ -68,7 +70,8 @@ def load_fcd(path: Path) -> list[FcdStep]:
             steps.append(FcdStep(float(el.get("time")), vehicles))
             el.clear()
     except (ET.ParseError, TypeError, ValueError) as exc:
-        raise InputError(f"{path}: not a readable FCD file ({exc})") from None
+        if not (partial_ok and steps):
+            raise InputError(f"{path}: not a readable FCD file ({exc})") from None
     if not steps:
         raise InputError(f"{path}: no timesteps")
     return steps
@@ -86,9 +89,9 @@ def av_times(steps: list[FcdStep]) -> tuple[float, float] | None:
     return (times[0], times[-1]) if times else None
 
 
-def playback_routes(sc: Scenario, path: Path) -> Path:
+def playback_routes(sc: Scenario, road: RoadGeometry, path: Path) -> Path:
     """The run's vehicle types and route, without its traffic flows."""
-    root = ET.fromstring(routes_xml(sc))
+    root = ET.fromstring(routes_xml(sc, road))
     for el in [e for e in root if e.tag not in ("vType", "route")]:
         root.remove(el)
     ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
@@ -97,6 +100,7 @@ def playback_routes(sc: Scenario, path: Path) -> Path:
 
 def play_fcd(
     sc: Scenario,
+    road: RoadGeometry,
     steps: list[FcdStep],
     out_dir: Path,
     *,
@@ -106,10 +110,11 @@ def play_fcd(
     label_at: Callable[[float], str] = lambda t_rel_s: "",
 ) -> None:
     """Play ``steps`` in sumo-gui; SUMO's own outputs (its ``fcd.xml`` too) go to ``out_dir``."""
-    routes = playback_routes(sc, Path(out_dir) / "playback.rou.xml")
+    routes = playback_routes(sc, road, Path(out_dir) / "playback.rou.xml")
     av_span = av_times(steps)
     with Sim(
         sc,
+        road=road,
         routes=routes,
         outputs=SimOutputs.in_dir(Path(out_dir)),
         seed=0,
@@ -142,3 +147,4 @@ def play_fcd(
             else:
                 t_rel = round(st.time_s - av_span[0], 6)
                 overlay.draw(sim, Frame(t_rel_s=t_rel, av_xy=(av.x_m, av.y_m), label=label_at(t_rel)))
+    sim.check_outputs()

@@ -7,13 +7,15 @@ colours all come from :data:`METHODS`.
 from __future__ import annotations
 
 from controller.config import Scenario
+from controller.domain.road import RoadGeometry
 from controller.errors import InputError
 from controller.methods.apf import APFMethod
 from controller.methods.base import Method
 from controller.methods.proposed import ProposedMethod
+from controller.methods.sumo_continuous import SumoLCMethod
 from controller.methods.sumo_native import SumoMethod
 
-METHODS: dict[str, type[Method]] = {cls.name: cls for cls in (ProposedMethod, APFMethod, SumoMethod)}
+METHODS: dict[str, type[Method]] = {cls.name: cls for cls in (ProposedMethod, APFMethod, SumoMethod, SumoLCMethod)}
 
 
 def method_names() -> tuple[str, ...]:
@@ -25,6 +27,6 @@ def check_method(name: str, *, key: str = "method") -> None:
         raise InputError(f"{key}: unknown method {name!r} (known: {', '.join(METHODS)})")
 
 
-def make_method(name: str, sc: Scenario) -> Method:
+def make_method(name: str, sc: Scenario, road: RoadGeometry) -> Method:
     check_method(name)
-    return METHODS[name](sc)
+    return METHODS[name](sc, road)

@@ -27,11 +27,13 @@ import numpy as np
 import pandas as pd
 
 from controller.config import Scenario
+from controller.domain.road import RoadGeometry
 from controller.domain.state import Lane
 from controller.errors import InputError
 from controller.files import write_json_atomic
 from controller.methods.base import Method
 from controller.methods.registry import METHODS, make_method
+from controller.methods.sumo_native import SumoMethod
 from controller.run import rundir
 from controller.run.contacts import Contact, ContactJudge
 from controller.run.loop import step_row, vehicle_snapshot
@@ -42,7 +44,6 @@ from controller.run.summary import RunSummary, SumoCollision, Timing, av_measure
 from controller.run.sumo_setup import make_sim
 from controller.run.traffic_summary import aggregate_avs, traffic_measures
 from controller.sumo.measure import device_options, loops, write_additional
-from controller.sumo.net_layout import check_road, merge_layout
 from controller.sumo.sim import Sim, SimOutputs
 from controller.sumo.traffic_demand import AV_PREFIX, write_traffic_routes
 
@@ -51,13 +52,12 @@ AT_INSERTION = "overlap_at_insertion"  # a contact kind of its own: not the AV's
 STEP_TIMING = "step_timing.parquet"
 
 
-def check_traffic(sc: Scenario) -> None:
-    """What a traffic run needs of the scenario and its net, before anything is written."""
-    if enabled_perturbations(sc):
+def check_traffic(sc: Scenario, road: RoadGeometry) -> None:
+    """What a traffic run needs of the scenario and its net (:func:`controller.run.spec.validate_spec`
+    checked the road), before anything is written."""
+    if enabled_perturbations(sc, road):
         raise InputError("hostile: the perturbations of the paper experiment are not available in the traffic one")
-    layout = merge_layout(sc)
-    check_road(sc, layout)
-    loops(sc, layout)  # each on its lane
+    loops(sc, road)  # each on its lane
 
 
 @dataclass
@@ -83,7 +83,7 @@ class FleetRecording:
     timing_rows: list[tuple[float, int, int, int]] = field(default_factory=list)  # time, AVs acting, ns, ns
 
     def adopt(self, sim: Sim, sc: Scenario, spec: RunSpec, vid: str) -> None:
-        method = make_method(spec.method, sc)
+        method = make_method(spec.method, sc, sim.road)
         sim.take_control(vid, sumo_drives=method.sumo_drives)
         sim.subscribe_around(vid)
         state = sim.read_controlled(vid)
@@ -105,7 +105,7 @@ class FleetRecording:
 def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> None:
     """From t = 0 to the end of the measurement window: adopt new AVs, read, record, act, step."""
     t_end = sc.run.warmup_s + sc.run.measure_s
-    road_end = sc.road.main_length_m - 0.5
+    road_end = sim.road.main_length_m - 0.5
     dt = sc.run.step_s
     while True:
         for vid in sim.departed():
@@ -153,32 +153,45 @@ def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> No
 
 
 def execute_traffic_run(
-    sc: Scenario, spec: RunSpec, run_dir: Path, *, gui: bool = False, delay_ms: float = 0.0
+    sc: Scenario, road: RoadGeometry, spec: RunSpec, run_dir: Path, *, gui: bool = False, delay_ms: float = 0.0
 ) -> dict[str, Any]:
-    """Run one traffic simulation into ``run_dir`` (which must exist) and return its summary."""
-    check_traffic(sc)
-    layout = merge_layout(sc)
+    """Run one traffic simulation on ``road`` (checked by :func:`controller.run.spec.validate_spec`)
+    into ``run_dir`` (which must exist) and return its summary."""
     run_dir = Path(run_dir)
     _, demand = rundir.write_inputs(sc, run_dir)
     method_cls = METHODS[spec.method]
     # a SUMO-driven method whose lane change takes time (SUMO's continuous lane change, a global option)
-    lane_change_s: float | None = getattr(method_cls, "lane_change_duration_s", None)
+    lane_change_s = method_cls.lane_change_duration_s if issubclass(method_cls, SumoMethod) else None
     routes = write_traffic_routes(
-        sc, layout, demand, seed=spec.seed, sumo_drives=method_cls.sumo_drives, instant_lane_change=bool(lane_change_s)
+        sc,
+        road,
+        demand,
+        seed=spec.seed,
+        sumo_drives=method_cls.sumo_drives,
+        instant_lane_change=lane_change_s is not None,
     )
-    additional = write_additional(sc, layout, run_dir)
-    options = device_options(sc)
-    if lane_change_s:
-        options["lanechange.duration"] = f"{lane_change_s:g}"
+    additional = write_additional(sc, road, run_dir)
     rec = FleetRecording()
     wall0 = time.perf_counter()
-    sim = make_sim(sc, spec, run_dir, routes, gui=gui, delay_ms=delay_ms, own_additional=(additional,), replace=options)
+    sim = make_sim(
+        sc,
+        road,
+        spec,
+        run_dir,
+        routes,
+        gui=gui,
+        delay_ms=delay_ms,
+        av_lane_change_s=lane_change_s,
+        own_additional=(additional,),
+        replace=device_options(sc),
+    )
     with sim:
         fleet_loop(sim, sc, spec, rec)
-    return write_traffic_results(sc, spec, run_dir, rec, wall_s=time.perf_counter() - wall0)
+    sim.check_outputs()
+    return write_traffic_results(sc, road, spec, run_dir, rec, wall_s=time.perf_counter() - wall0)
 
 
-def _per_av(sc: Scenario, spec: RunSpec, rec: FleetRecording, steps: pd.DataFrame) -> pd.DataFrame:
+def _per_av(sc: Scenario, road: RoadGeometry, spec: RunSpec, rec: FleetRecording, steps: pd.DataFrame) -> pd.DataFrame:
     """``avs.parquet``: one row per AV, the per-vehicle fields of the run summary and its times."""
     w0, w1 = sc.run.warmup_s, sc.run.warmup_s + sc.run.measure_s
     rows = []
@@ -189,6 +202,7 @@ def _per_av(sc: Scenario, spec: RunSpec, rec: FleetRecording, steps: pd.DataFram
             continue
         fields = av_measures(
             sc,
+            road,
             spec,
             own,
             vid=vid,
@@ -216,23 +230,24 @@ def _per_av(sc: Scenario, spec: RunSpec, rec: FleetRecording, steps: pd.DataFram
 
 
 def write_traffic_results(
-    sc: Scenario, spec: RunSpec, run_dir: Path, rec: FleetRecording, *, wall_s: float
+    sc: Scenario, road: RoadGeometry, spec: RunSpec, run_dir: Path, rec: FleetRecording, *, wall_s: float
 ) -> dict[str, Any]:
-    steps = rec.log.write(run_dir / rundir.STEPS)
+    steps = rec.log.frame()
+    rundir.write_table(run_dir, rundir.STEPS, steps)
     events = pd.DataFrame(
         [{"av_id": vid, **e.__dict__} for vid, av in rec.avs.items() for e in av.method.events],
         columns=["av_id", "t_rel_s", "kind", "detail"],
     )
-    rundir.write_table(run_dir, "events", events)
+    rundir.write_table(run_dir, rundir.EVENTS, events)
     contacts = pd.DataFrame(
         [{"av_id": v, **c.__dict__, "av_at_fault": c.av_at_fault} for v, av in rec.avs.items() for c in av.contacts],
         columns=["av_id", "t_rel_s", "other", "kind", "av_at_fault"],
     )
-    rundir.write_table(run_dir, "contacts", contacts)
-    avs = _per_av(sc, spec, rec, steps)
-    avs.to_parquet(run_dir / AVS, index=False)
+    rundir.write_table(run_dir, rundir.CONTACTS, contacts)
+    avs = _per_av(sc, road, spec, rec, steps)
+    rundir.write_table(run_dir, AVS, avs)
     timing_table = pd.DataFrame(rec.timing_rows, columns=["time_s", "avs_acting", "controller_ns", "sumo_ns"])
-    timing_table.to_parquet(run_dir / STEP_TIMING, index=False)
+    rundir.write_table(run_dir, STEP_TIMING, timing_table)
     acting = timing_table[timing_table["avs_acting"] > 0]["controller_ns"].to_numpy()
     timing = Timing(
         wall_s=wall_s,
@@ -243,7 +258,7 @@ def write_traffic_results(
         steps=len(timing_table),
     )
     summary: RunSummary = aggregate_avs(
-        sc, spec, avs, timing=timing, measures=traffic_measures(sc, SimOutputs.in_dir(run_dir), run_dir)
+        sc, road, spec, avs, timing=timing, measures=traffic_measures(sc, SimOutputs.in_dir(run_dir), run_dir)
     )
     data = summary.to_dict(perturbation_summary_fields())
     write_json_atomic(run_dir / rundir.SUMMARY, data)

@@ -23,6 +23,7 @@ from controller.domain.state import Lane, Neighbour, Snapshot
 from controller.files import write_json_atomic
 from controller.methods.base import Method
 from controller.methods.registry import make_method
+from controller.methods.sumo_native import SumoMethod
 from controller.run import rundir
 from controller.run.contacts import Contact, ContactJudge
 from controller.run.perturbations import enabled_perturbations, perturbation_summary_fields
@@ -56,7 +57,7 @@ def step_row(snap: Snapshot, method: Method, cmd_speed: float, overlap_ids: list
         "c_vir_s": math.nan,
     }
     row.update(method.telemetry())
-    lanes = (method.sc.road.ramp_lane_y_m, method.sc.road.main_lane_y_m)
+    lanes = (method.road.ramp_lane_y_m, method.road.main_lane_y_m)
 
     def ttc(nb: Neighbour) -> float:
         return ttc_2d(av, nb, av_length_m=snap.av_length_m, av_width_m=snap.av_width_m, lane_centres_y_m=lanes)
@@ -69,6 +70,10 @@ def step_row(snap: Snapshot, method: Method, cmd_speed: float, overlap_ids: list
         row[f"ttc_{tag}_s"] = (in_range[nb.vid] if nb.vid in in_range else ttc(nb)) if nb else math.nan
     ttc_min, ttc_id = min(((v, k) for k, v in in_range.items()), default=(math.inf, ""))
     row["ttc_min_s"], row["ttc_min_id"] = ttc_min, ttc_id if math.isfinite(ttc_min) else ""  # any vehicle in range
+    # the target lane: the main lane's vehicles ahead of and behind the AV's front bumper
+    main = [n for n in snap.neighbours if n.lane == Lane.MAIN]
+    row["ttc_main_ahead_s"] = min((in_range[n.vid] for n in main if n.state.x_m > av.x_m), default=math.inf)
+    row["ttc_main_behind_s"] = min((in_range[n.vid] for n in main if n.state.x_m <= av.x_m), default=math.inf)
     row["n_neighbours"] = len(snap.neighbours)
     row["overlap_ids"] = ",".join(overlap_ids)
     return row
@@ -142,7 +147,7 @@ def step_loop(
             rv_held = False
         if on_step is not None:
             on_step(sim, snap, method)
-        if snap.av.x_m + snap.av.speed_mps * sc.run.step_s >= sc.road.main_length_m - 0.5:
+        if snap.av.x_m + snap.av.speed_mps * sc.run.step_s >= method.road.main_length_m - 0.5:
             rec.end_reason = "road_end"  # the next step would leave the road
             return
         if snap.t_rel_s >= sc.run.max_duration_s - 1e-9:
@@ -177,26 +182,30 @@ def execute_run(
     ``method``: the driving method (default: a new one of ``spec.method``); ``on_step(sim,
     snap, method)`` is called every step (the GUI replay draws with it).
     """
-    validate_spec(sc, spec)
+    road = validate_spec(sc, spec)
     if sc.experiment == "traffic":  # a fleet in real flows: its own loop (docs/traffic.md)
         from controller.run.fleet import execute_traffic_run
 
-        return execute_traffic_run(sc, spec, run_dir, gui=gui, delay_ms=delay_ms)
-    method = make_method(spec.method, sc) if method is None else method
+        return execute_traffic_run(sc, road, spec, run_dir, gui=gui, delay_ms=delay_ms)
+    method = make_method(spec.method, sc, road) if method is None else method
     run_dir = Path(run_dir)
     _, demand = rundir.write_inputs(sc, run_dir)
-    routes = write_routes(sc, demand)
-    perturbations = enabled_perturbations(sc)
+    lane_change_s = method.lane_change_duration_s if isinstance(method, SumoMethod) else None
+    routes = write_routes(sc, road, demand, av_lane_change_s=lane_change_s)
+    perturbations = enabled_perturbations(sc, road)
     rec = Recording()
     wall0 = time.perf_counter()
-    with make_sim(sc, spec, run_dir, routes, gui=gui, delay_ms=delay_ms) as sim:
+    with make_sim(sc, road, spec, run_dir, routes, gui=gui, delay_ms=delay_ms, av_lane_change_s=lane_change_s) as sim:
         sim.run_until(sc.run.warmup_s)
-        start, notes = place_vehicles(sim, sc, spec, perturbations, sumo_drives=method.sumo_drives)
+        placed = place_vehicles(sim, sc, spec, perturbations, sumo_drives=method.sumo_drives)
         t0 = sim.time_s
-        method.start(start)
-        for detail in notes:
+        method.start(placed.start)
+        for detail in placed.make_room:
+            method.log(0.0, "make_room", detail)
+        for detail in placed.hostile:
             method.log(0.0, "hostile", detail)
         step_loop(sim, sc, method, perturbations, t0, rec, on_step)
+    sim.check_outputs()
     return write_results(sc, spec, run_dir, method, perturbations, rec, wall_s=time.perf_counter() - wall0)
 
 
@@ -211,16 +220,17 @@ def write_results(
     wall_s: float,
 ) -> dict[str, Any]:
     """The run's tables and ``summary.json`` (written last: its presence means complete)."""
-    steps = rec.log.write(run_dir / rundir.STEPS)
+    steps = rec.log.frame()
+    rundir.write_table(run_dir, rundir.STEPS, steps)
     events = pd.DataFrame([e.__dict__ for e in method.events], columns=["t_rel_s", "kind", "detail"])
-    rundir.write_table(run_dir, "events", events)
+    rundir.write_table(run_dir, rundir.EVENTS, events)
     for name, table in method.artifacts().items():
-        rundir.write_table(run_dir, name, table)
+        rundir.write_table(run_dir, f"{name}.parquet", table)
     contacts = pd.DataFrame(
         [{**c.__dict__, "av_at_fault": c.av_at_fault} for c in rec.contacts],
         columns=["t_rel_s", "other", "kind", "av_at_fault"],
     )
-    rundir.write_table(run_dir, "contacts", contacts)
+    rundir.write_table(run_dir, rundir.CONTACTS, contacts)
     ns = rec.controller_ns
     timing = Timing(
         wall_s=wall_s,
@@ -232,6 +242,7 @@ def write_results(
     )
     summary: RunSummary = summarise(
         sc,
+        method.road,
         spec,
         steps,
         decision_time_s=method.decision_time_s,
@@ -249,12 +260,16 @@ def write_results(
     return data
 
 
-def run_to_dir(sc: Scenario, spec: RunSpec, out_dir: Path, **kwargs: Any) -> dict[str, Any]:
-    """Run into ``out_dir``, published only when complete.
+def run_to_dir(
+    sc: Scenario, spec: RunSpec, out_dir: Path, *, finish: Callable[[Path], None] | None = None, **kwargs: Any
+) -> dict[str, Any]:
+    """Run into ``out_dir``, published only when complete; ``finish(dir)`` may add to the
+    complete directory before it is published (the replay's check).
 
     On a failure the directory is published with ``status.json`` saying why and no
     summary (at ``out_dir.failed`` when ``out_dir`` holds an earlier run, which is left
-    untouched), and the error is raised.
+    untouched), and the error is raised. Whether ``out_dir`` may be written at all is the
+    caller's to check (:func:`controller.outputs.claim`).
     """
     validate_spec(sc, spec)
     out_dir = Path(out_dir)
@@ -262,8 +277,11 @@ def run_to_dir(sc: Scenario, spec: RunSpec, out_dir: Path, **kwargs: Any) -> dic
 
     def work(tmp: Path) -> None:
         result.update(execute_run(sc, spec, tmp, **kwargs))
+        if finish is not None:
+            finish(tmp)
 
-    failed_to = out_dir.with_name(out_dir.name + ".failed") if out_dir.exists() else out_dir
+    earlier = out_dir.is_dir() and any(out_dir.iterdir())
+    failed_to = out_dir.with_name(out_dir.name + ".failed") if earlier else out_dir
     produced = rundir.produce(out_dir, work, failed_to=failed_to)
     if produced.error is not None:
         raise produced.error

@@ -18,8 +18,9 @@ import numpy as np
 import pandas as pd
 
 from controller import __version__
-from controller.config import Scenario
+from controller.config import Scenario, VehicleConfig
 from controller.domain.ids import AV_ID, FV_ID, RV_ID
+from controller.domain.road import RoadGeometry
 from controller.domain.state import Lane
 from controller.run.contacts import Contact
 from controller.run.perturbations import perturbation_summary_fields
@@ -95,6 +96,15 @@ class RunSummary:
     ramp_stop_room_m: float  # ramp length left there
     ramp_overrun_m: float  # see ramp_overrun_m()
     commits: int  # fallbacks that kept the path into the main lane
+    # 2-D TTC to every vehicle in range (inf: none on a collision course), at the lane-change
+    # start and its minimum from there to the lane-change end (or the run's end without one)
+    ttc_at_lane_change_start_s: float
+    ttc_main_ahead_at_lane_change_start_s: float  # main-lane vehicles ahead of the AV only
+    ttc_main_behind_at_lane_change_start_s: float  # ... and behind it
+    min_ttc_lane_change_s: float
+    min_ttc_lane_change_partner: str
+    min_ttc_main_ahead_lane_change_s: float
+    min_ttc_main_behind_lane_change_s: float
     timing: Timing
     # the traffic experiment (docs/traffic.md): a paper run has one AV and no traffic measures (NaN)
     experiment: str = "paper"
@@ -141,13 +151,12 @@ def _min_finite(values: pd.Series) -> float:
     return float(v.min()) if v.size else math.inf
 
 
-def ramp_overrun_m(sc: Scenario, steps: pd.DataFrame) -> float:
+def ramp_overrun_m(road: RoadGeometry, veh: VehicleConfig, steps: pd.DataFrame) -> float:
     """How far (m) any corner of the AV's body got past the ramp end while still on the
     ramp-lane side of the lane line; 0 when it never did (the merge was not forced)."""
-    road, veh = sc.road, sc.vehicle
     x, y, h = (steps[c].to_numpy(dtype=float) for c in ("av_x_m", "av_y_m", "av_heading_rad"))
     c, s = np.cos(h), np.sin(h)
-    line = 0.5 * (road.main_lane_y_m + road.ramp_lane_y_m)
+    line = road.lane_line_y_m
     ramp_side = 1.0 if road.ramp_lane_y_m > line else -1.0
     worst = 0.0
     for back in (0.0, veh.length_m):  # front and rear corners
@@ -161,6 +170,7 @@ def ramp_overrun_m(sc: Scenario, steps: pd.DataFrame) -> float:
 
 def summarise(
     sc: Scenario,
+    road: RoadGeometry,
     spec: RunSpec,
     steps: pd.DataFrame,
     *,
@@ -178,9 +188,9 @@ def summarise(
     x = steps["av_x_m"].to_numpy()
     speed = steps["av_speed_mps"]
     done = sc.planner.lateral_done_m
-    lc_start = _first_time(np.abs(y - sc.road.ramp_lane_y_m) > done, t)
+    lc_start = _first_time(np.abs(y - road.ramp_lane_y_m) > done, t)
     after = t >= (lc_start if math.isfinite(lc_start) else math.inf)
-    lc_end = _first_time(after & (np.abs(y - sc.road.main_lane_y_m) <= done), t)
+    lc_end = _first_time(after & (np.abs(y - road.main_lane_y_m) <= done), t)
     ttc = steps["ttc_fv_s"].to_numpy(dtype=float)
     ttc_finite = ttc[np.isfinite(ttc)]
     i_start = np.flatnonzero(t == lc_start)
@@ -197,6 +207,16 @@ def summarise(
     i_min = steps["ttc_min_s"].astype(float).idxmin() if steps["ttc_min_s"].notna().any() else None
     conflict = steps["ttc_min_s"].to_numpy(dtype=float) < sc.measure.ttc_conflict_s
     merged = bool(math.isfinite(lc_end)) and not collided_with and not others
+    manoeuvre = steps[(t >= lc_start) & (t <= (lc_end if math.isfinite(lc_end) else math.inf))]
+    lc_ttc = _min_finite(manoeuvre["ttc_min_s"])
+    i_lc = manoeuvre["ttc_min_s"].astype(float).idxmin() if math.isfinite(lc_ttc) else None
+
+    def at_start(column: str) -> float:
+        return float(steps[column].iloc[i_start[0]]) if i_start.size else math.nan
+
+    def over_manoeuvre(column: str) -> float:
+        return _min_finite(manoeuvre[column]) if len(manoeuvre) else math.nan
+
     return RunSummary(
         status="ok",
         method=spec.method,
@@ -236,9 +256,16 @@ def summarise(
         contact_kinds=sorted({c.kind for c in contacts}),
         sumo_av_collider=len({c.victim for c in sumo_collisions if c.collider == vid}),
         ramp_stop_x_m=stop_x,
-        ramp_stop_room_m=sc.road.ramp_length_m - stop_x,
-        ramp_overrun_m=ramp_overrun_m(sc, steps),
+        ramp_stop_room_m=road.ramp_length_m - stop_x,
+        ramp_overrun_m=ramp_overrun_m(road, sc.vehicle, steps),
         commits=sum(k == "commit" for k in event_kinds),
+        ttc_at_lane_change_start_s=at_start("ttc_min_s"),
+        ttc_main_ahead_at_lane_change_start_s=at_start("ttc_main_ahead_s"),
+        ttc_main_behind_at_lane_change_start_s=at_start("ttc_main_behind_s"),
+        min_ttc_lane_change_s=lc_ttc if len(manoeuvre) else math.nan,
+        min_ttc_lane_change_partner=str(steps.at[i_lc, "ttc_min_id"]) if i_lc is not None else "",
+        min_ttc_main_ahead_lane_change_s=over_manoeuvre("ttc_main_ahead_s"),
+        min_ttc_main_behind_lane_change_s=over_manoeuvre("ttc_main_behind_s"),
         timing=timing,
         av_merged=int(merged),
         av_ramp_stops=int(stopped.any()),
@@ -264,6 +291,7 @@ def av_fields() -> list[str]:
 
 def av_measures(
     sc: Scenario,
+    road: RoadGeometry,
     spec: RunSpec,
     steps: pd.DataFrame,
     *,
@@ -277,6 +305,7 @@ def av_measures(
     (its rows of ``steps.parquet``, its method's decision and events, its contacts and SUMO collisions)."""
     summary = summarise(
         sc,
+        road,
         spec,
         steps,
         decision_time_s=decision_time_s,

@@ -8,6 +8,7 @@ from collections.abc import Collection
 from pathlib import Path
 
 from controller.config import Scenario
+from controller.domain.road import RoadGeometry
 from controller.errors import InputError
 from controller.run.spec import RunSpec
 from controller.sumo.sim import Sim, SimOutputs
@@ -40,12 +41,14 @@ def sumo_options(
 
 def make_sim(
     sc: Scenario,
+    road: RoadGeometry,
     spec: RunSpec,
     run_dir: Path,
     routes: Path,
     *,
     gui: bool,
     delay_ms: float,
+    av_lane_change_s: float | None = None,
     own_additional: tuple[Path, ...] = (),
     replace: dict[str, str | None] | None = None,
 ) -> Sim:
@@ -53,11 +56,13 @@ def make_sim(
     :func:`sumo_options`."""
     sim = Sim(
         sc,
+        road=road,
         routes=routes,
         outputs=SimOutputs.in_dir(run_dir),
         seed=spec.seed,
         backend=spec.backend,
         gui=gui,
         delay_ms=delay_ms,
+        av_lane_change_s=av_lane_change_s,
     )
     return sim.set_options(*sumo_options(sc, run_dir, own_additional=own_additional, replace=replace))

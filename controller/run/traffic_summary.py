@@ -9,6 +9,7 @@ from typing import Any
 import pandas as pd
 
 from controller.config import Scenario
+from controller.domain.road import RoadGeometry
 from controller.domain.state import Lane
 from controller.run.spec import RunSpec
 from controller.run.summary import RunSummary, Timing, av_fields, run_identity, summary_columns
@@ -72,7 +73,7 @@ def _listed(avs: pd.DataFrame, col: str) -> list[str]:
 
 
 def aggregate_avs(
-    sc: Scenario, spec: RunSpec, avs: pd.DataFrame, *, timing: Timing, measures: dict[str, Any]
+    sc: Scenario, road: RoadGeometry, spec: RunSpec, avs: pd.DataFrame, *, timing: Timing, measures: dict[str, Any]
 ) -> RunSummary:
     """The run's :class:`RunSummary` from ``avs.parquet`` and :func:`traffic_measures`."""
     kinds = summary_columns()
@@ -96,7 +97,7 @@ def aggregate_avs(
         min_ttc_rv_s=math.inf,
         duration_s=sc.run.warmup_s + sc.run.measure_s,
         min_ttc_partner="" if worst is None else f"{worst['av_id']}/{worst['min_ttc_partner']}",
-        ramp_stop_room_m=sc.road.ramp_length_m - fields["ramp_stop_x_m"],
+        ramp_stop_room_m=road.ramp_length_m - fields["ramp_stop_x_m"],
     )
     return RunSummary(
         **run_identity(sc, spec),

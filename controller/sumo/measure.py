@@ -32,8 +32,9 @@ import pandas as pd
 import sumolib
 
 from controller.config import Scenario
+from controller.domain.road import RoadGeometry
 from controller.domain.state import Lane
-from controller.sumo.net_layout import MergeLayout
+from controller.errors import InputError
 
 ADDITIONAL = "measure.add.xml"
 LOOPS_FILE, E2_FILE = "loops.xml", "e2.xml"
@@ -59,24 +60,33 @@ class Loop:
     x_m: float
 
 
-def loops(sc: Scenario, layout: MergeLayout) -> tuple[Loop, ...]:
+def loops(sc: Scenario, road: RoadGeometry) -> tuple[Loop, ...]:
     """The induction loops of ``[measure]`` on the net (InputError naming the key when one is off its lane)."""
     out = []
     for det_id, (kind, key) in LOOPS.items():
         x = float(getattr(sc.measure, key))
-        lane_id, pos = layout.locate(kind, x, key=f"measure.{key}")
-        out.append(Loop(det_id, lane_id, pos, x))
+        lane = road.lane(kind)
+        piece = lane.piece_from(x)
+        if piece is None:
+            raise InputError(
+                f"measure.{key}: x={x:g} m is off the {kind.name.lower()} lane [{lane.start_x_m:g}, {lane.end_x_m:g}) m"
+            )
+        out.append(Loop(det_id, piece.lane_id, x - piece.start_x_m, x))
     return tuple(out)
 
 
-def _merge_zone_lanes(layout: MergeLayout, kind: Lane) -> tuple[list[str], float, float]:
+def _merge_zone_lanes(road: RoadGeometry, kind: Lane) -> tuple[list[str], float, float]:
     """Lanes of ``kind`` alongside the ramp lane, with the start position on the first and the end on the last."""
-    x0, x1 = layout.ramp_start_x_m, layout.ramp_end_x_m
-    lanes = [n for n in layout.of(kind) if n.x1_m > x0 and n.x0_m < x1]
-    return [n.lane_id for n in lanes], max(x0 - lanes[0].x0_m, 0.0), min(x1, lanes[-1].x1_m) - lanes[-1].x0_m
+    x0, x1 = road.ramp.start_x_m, road.ramp.end_x_m
+    lanes = [p for p in road.lane(kind).pieces if p.end_x_m > x0 and p.start_x_m < x1]
+    return (
+        [p.lane_id for p in lanes],
+        max(x0 - lanes[0].start_x_m, 0.0),
+        min(x1, lanes[-1].end_x_m) - lanes[-1].start_x_m,
+    )
 
 
-def additional_xml(sc: Scenario, layout: MergeLayout) -> str:
+def additional_xml(sc: Scenario, road: RoadGeometry) -> str:
     b = f"{sc.measure.bin_s:g}"
     w0, w1 = sc.run.warmup_s, sc.run.warmup_s + sc.run.measure_s
     window = f'begin="{w0:g}" end="{w1:g}" period="{b}"'
@@ -88,13 +98,13 @@ def additional_xml(sc: Scenario, layout: MergeLayout) -> str:
         f'    <edgeData id="emissions" type="emissions" {window} file="{EMISSIONS_FILE}"/>',
         f'    <laneData id="lanes" {window} file="{LANEDATA_FILE}"/>',
     ]
-    for loop in loops(sc, layout):
+    for loop in loops(sc, road):
         lines.append(
             f'    <inductionLoop id="{loop.det_id}" lane="{loop.lane_id}" pos="{loop.pos_m:.2f}" period="{b}" '
             f'file="{LOOPS_FILE}"/>'
         )
     for det_id, kind in E2_DETECTORS.items():
-        lane_ids, pos, end_pos = _merge_zone_lanes(layout, kind)
+        lane_ids, pos, end_pos = _merge_zone_lanes(road, kind)
         lines.append(
             f'    <laneAreaDetector id="{det_id}" lanes="{" ".join(lane_ids)}" pos="{pos:.2f}" endPos="{end_pos:.2f}" '
             f'period="{b}" file="{E2_FILE}"/>'
@@ -103,9 +113,9 @@ def additional_xml(sc: Scenario, layout: MergeLayout) -> str:
     return "\n".join(lines)
 
 
-def write_additional(sc: Scenario, layout: MergeLayout, run_dir: Path) -> Path:
+def write_additional(sc: Scenario, road: RoadGeometry, run_dir: Path) -> Path:
     path = Path(run_dir) / ADDITIONAL
-    path.write_text(additional_xml(sc, layout), encoding="utf-8")
+    path.write_text(additional_xml(sc, road), encoding="utf-8")
     return path
 
 

@@ -9,7 +9,9 @@ docs/sumo-notes.md has the SUMO facts behind each call.
 
 from __future__ import annotations
 
+import errno
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,16 +19,33 @@ from typing import Any
 
 from controller.config import Scenario
 from controller.domain.ids import AV_ID, FV_ID, RV_ID
+from controller.domain.road import RoadGeometry
 from controller.domain.state import Command, Lane, Neighbour, Phase, VehicleState
-from controller.errors import SimulationError
+from controller.errors import InputError, SimulationError
 from controller.sumo.demand import AV_SUMO_TYPE, AV_TYPE, HUMAN_TYPE, ROUTE_ID
 from controller.sumo.display import require_display
+from controller.sumo.process import SHUTDOWN_TIMEOUT_S, SumoProcess
 from controller.sumo.tools import preflight_net, sumo_binary, sumo_errors
 
 GUI_SETTINGS = Path(__file__).resolve().parents[2] / "sumo_net" / "gui-settings.xml"  # the project's view
 RGBA = tuple[int, int, int, int]
 ROLE_COLORS: dict[str, RGBA] = {AV_ID: (255, 0, 0, 255), FV_ID: (255, 200, 0, 255), RV_ID: (120, 120, 255, 255)}
 GUI_VIEW = "View #0"  # sumo-gui's only view
+GUI_BACKEND = "traci"  # sumo-gui as a process of its own, ended if it hangs at shutdown (sumo/process.py)
+
+
+def gui_backend(backend: str | None) -> str:
+    """The backend a sumo-gui session runs on: traci, whatever was asked for otherwise."""
+    if backend not in (None, GUI_BACKEND):
+        raise InputError(
+            f"--backend {backend}: sumo-gui runs through {GUI_BACKEND} as a process of its own (inside this "
+            f"process it can hang at shutdown beyond reach); leave out --backend"
+        )
+    return GUI_BACKEND
+
+
+# SUMO's own output files in a run directory (the controller's own are in controller.run.rundir)
+FCD, COLLISIONS, SSM, TRIPINFO, SUMO_LOG = "fcd.xml", "collisions.xml", "ssm.xml", "tripinfo.xml", "sumo.log"
 
 
 @dataclass(frozen=True)
@@ -41,7 +60,22 @@ class SimOutputs:
 
     @classmethod
     def in_dir(cls, run_dir: Path) -> SimOutputs:
-        return cls(*(run_dir / n for n in ("fcd.xml", "collisions.xml", "ssm.xml", "tripinfo.xml", "sumo.log")))
+        return cls(*(run_dir / n for n in (FCD, COLLISIONS, SSM, TRIPINFO, SUMO_LOG)))
+
+    def cut_short(self) -> list[Path]:
+        """The XML outputs that do not end with their root's closing tag. SUMO goes on when a
+        write fails (a full disk): it leaves the file cut short and says nothing."""
+        roots = {self.fcd: "fcd-export", self.collisions: "collisions", self.ssm: "SSMLog", self.tripinfo: "tripinfos"}
+        return [path for path, root in roots.items() if not _ends_with(path, f"</{root}>")]
+
+
+def _ends_with(path: Path, closing_tag: str) -> bool:
+    try:
+        with path.open("rb") as fh:
+            fh.seek(max(0, path.stat().st_size - 256))
+            return fh.read().rstrip().endswith(closing_tag.encode())
+    except OSError:
+        return False
 
 
 def _load_backend(name: str) -> Any:
@@ -72,6 +106,7 @@ class Sim:
         self,
         sc: Scenario,
         *,
+        road: RoadGeometry,
         routes: Path,
         outputs: SimOutputs,
         seed: int,
@@ -79,8 +114,10 @@ class Sim:
         gui: bool = False,
         gui_settings: Path | None = GUI_SETTINGS,
         delay_ms: float = 0.0,
+        av_lane_change_s: float | None = None,
     ) -> None:
         self.sc = sc
+        self.road = road
         self.routes = routes
         self.outputs = outputs
         self.seed = seed
@@ -88,16 +125,21 @@ class Sim:
         self.gui = gui
         self.gui_settings = gui_settings
         self.delay_ms = delay_ms
+        self.av_lane_change_s = av_lane_change_s  # SUMO's continuous lane change (see command_line)
         self.k: Any = None  # libsumo or traci module
         self._c: Any = None  # its constants
         self._vars: list[int] = []
         self._lane_of: dict[str, Lane] = {}
         self._length: dict[str, float] = {}
         self._width: dict[str, float] = {}
+        self._routes = {road.route_edges[0]: ROUTE_ID}  # first edge -> id of the route from it to the road end
         self.time_s = 0.0
         self._options: dict[str, str | None] = {}  # see set_options
         self._extra_args: list[str] = []
         self._pending: dict[str, tuple[float, float]] = {}  # moved vehicle -> (speed, accel) to report after the step
+        self._process: SumoProcess | None = None  # traci: SUMO's own process
+        self.shutdown_timeout_s = SHUTDOWN_TIMEOUT_S
+        self.was_ended = False  # SUMO did not exit after the last step and was killed
 
     # -- life cycle -------------------------------------------------------------
     def command_line(self) -> list[str]:
@@ -145,6 +187,10 @@ class Sim:
             "--time-to-teleport",
             "-1",  # a vehicle stuck at the ramp end waits, it is not beamed away
         ]
+        if self.av_lane_change_s is not None:
+            # global: every vehicle type without maxSpeedLat changes lanes in this time; the
+            # humans' type overrides it with one step (controller.sumo.demand.routes_xml)
+            cmd += ["--lanechange.duration", f"{self.av_lane_change_s:g}"]
         if self.gui:
             cmd += ["--start", "--quit-on-end", "--delay", f"{self.delay_ms:g}"]
             if self.gui_settings is not None and self.gui_settings.is_file():
@@ -180,18 +226,22 @@ class Sim:
 
     def start(self) -> Sim:
         if self.gui:
-            require_display()  # libsumo + sumo-gui without a display kills the Python process outright
+            gui_backend(self.backend_name)
+            require_display()  # sumo-gui without a display would fail (inside libsumo: kill the Python process)
         self.k = _load_backend(self.backend_name)
         self._c = self.k.constants
         c = self._c
         preflight_net(self.sc.net_path)
         try:
-            self.k.start(self.command_line())
+            if self.backend_name == "traci":
+                self._process = SumoProcess.start(self.k, self.command_line())
+            else:
+                self.k.start(self.command_line())
         except Exception as exc:  # libsumo raises TraCIException / FatalTraCIError
             raise SimulationError(f"SUMO failed to start: {sumo_errors(self.outputs.log) or exc}") from None
         self._vars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_ACCELERATION, c.VAR_LANE_ID, c.VAR_TYPE]
-        main_y, ramp_y = self.sc.road.main_lane_y_m, self.sc.road.ramp_lane_y_m
-        for lane in self.k.lane.getIDList():
+        main_y, ramp_y = self.road.main_lane_y_m, self.road.ramp_lane_y_m
+        for lane in self.k.lane.getIDList():  # junction-internal lanes too, by their y
             shape = self.k.lane.getShape(lane)
             y = sum(p[1] for p in shape) / len(shape)
             self._lane_of[lane] = Lane.MAIN if abs(y - main_y) <= abs(y - ramp_y) else Lane.RAMP
@@ -200,12 +250,38 @@ class Sim:
         return self
 
     def close(self) -> None:
-        if self.k is not None:
+        if self.k is None:
+            return
+        if self._process is not None:
+            shutdown = self._process.close(self.k, timeout_s=self.shutdown_timeout_s)
+            self.was_ended = shutdown.ended
+            note = shutdown.note("sumo-gui" if self.gui else "sumo", self.shutdown_timeout_s)
+            if note is not None:  # the run itself is complete: say so, but it is no failure
+                print(f"rampctl: warning: {note}", file=sys.stderr)
+        else:
             try:
                 self.k.close()
             except Exception:  # already closed by SUMO after an error
                 pass
-            self.k = None
+        self.k = None
+        self._process = None
+
+    def check_outputs(self) -> None:
+        """After :meth:`close`: SUMO's output files must be complete (else an OSError, as
+        for any file that could not be written); only a warning when SUMO had to be ended."""
+        cut = self.outputs.cut_short()
+        if not cut:
+            return
+        if self.was_ended:
+            names = ", ".join(p.name for p in cut)
+            print(f"rampctl: warning: SUMO's own {names} are cut short (it was ended)", file=sys.stderr)
+            return
+        raise OSError(errno.EIO, "SUMO could not write all of it (is the disk full?)", str(cut[0]))
+
+    @property
+    def process_id(self) -> int | None:
+        """SUMO's process id with traci (None with libsumo, where SUMO runs in this process)."""
+        return None if self._process is None else self._process.proc.pid
 
     def __enter__(self) -> Sim:
         return self.start()
@@ -276,19 +352,34 @@ class Sim:
     def add_vehicle(
         self, vid: str, *, lane: Lane, x_m: float, speed_mps: float, vtype: str = HUMAN_TYPE, color: RGBA | None = None
     ) -> None:
-        """Insert a vehicle with its front bumper at ``x_m`` on ``lane`` of the first edge."""
-        self.k.vehicle.add(
-            vid,
-            ROUTE_ID,
-            typeID=vtype,
-            depart="now",
-            departLane=str(int(lane)),
-            departPos=f"{x_m:.6f}",
-            departSpeed=f"{speed_mps:.6f}",
-        )
+        """Insert a vehicle with its front bumper at ``x_m`` on ``lane``, on whichever of the
+        lane's edges holds ``x_m``."""
+        piece = self.road.lane(lane).piece_at(x_m)
+        if piece is None:
+            raise SimulationError(f"cannot place {vid} at x={x_m:g} m: not on the {lane.name.lower()} lane")
+        try:
+            self.k.vehicle.add(
+                vid,
+                self._route_from(piece.edge_id),
+                typeID=vtype,
+                depart="now",
+                departLane=str(piece.index),
+                departPos=f"{x_m - piece.start_x_m:.6f}",
+                departSpeed=f"{speed_mps:.6f}",
+            )
+        except Exception as exc:  # libsumo/traci TraCIException: SUMO refused the vehicle outright
+            raise SimulationError(f"SUMO refused to add {vid}: {exc}") from None
         color = ROLE_COLORS.get(vid) if color is None else color
         if color is not None:
             self.k.vehicle.setColor(vid, color)
+
+    def _route_from(self, edge_id: str) -> str:
+        """A route from ``edge_id`` to the road end (added at first use beyond the first edge)."""
+        if edge_id not in self._routes:
+            edges = self.road.route_edges
+            self._routes[edge_id] = f"{ROUTE_ID}@{edge_id}"
+            self.k.route.add(self._routes[edge_id], list(edges[edges.index(edge_id) :]))
+        return self._routes[edge_id]
 
     def add_av(self, state: VehicleState, *, sumo_drives: bool) -> None:
         """Insert the AV; an externally driven AV is detached from SUMO's models
@@ -515,6 +606,21 @@ class Sim:
 
     def remove(self, vid: str) -> None:
         self.k.vehicle.remove(vid)
+
+    def withdraw(self, vids: list[str]) -> None:
+        """Take vehicles out whether they are on the road or still waiting to be inserted."""
+        known = self.present() | set(self.k.simulation.getPendingVehicles())
+        for vid in vids:
+            if vid in known:
+                self.k.vehicle.remove(vid)
+
+    def withdraw_waiting(self) -> list[str]:
+        """Remove every vehicle still waiting to be inserted; returns their ids. While one
+        waits, SUMO tries no other insertion on its edge in a step (``--eager-insert false``)."""
+        waiting = list(self.k.simulation.getPendingVehicles())
+        for vid in waiting:
+            self.k.vehicle.remove(vid)
+        return waiting
 
     def place(self, vid: str, x_m: float, y_m: float, *, angle_deg: float) -> None:
         """Put ``vid``'s front bumper at (x, y) with SUMO's navigational angle (moveToXY, keepRoute=2)."""

@@ -25,9 +25,9 @@ from statistics import NormalDist
 import numpy as np
 
 from controller.config import Scenario
+from controller.domain.road import RoadGeometry
 from controller.domain.state import Lane
-from controller.sumo.demand import AV_SUMO_TYPE, AV_TYPE, HUMAN_TYPE, _vtype
-from controller.sumo.net_layout import MergeLayout
+from controller.sumo.demand import AV_SUMO_TYPE, AV_TYPE, HUMAN_TYPE, _vtype, instant_speed_lat_mps
 
 MAIN_FLOW, RAMP_FLOW, AV_FLOW = "main", "ramp", "av"
 FLOW_ORIGIN = {MAIN_FLOW: Lane.MAIN, RAMP_FLOW: Lane.RAMP, AV_FLOW: Lane.RAMP}  # flow id -> where it enters
@@ -83,7 +83,7 @@ def _with_param(vtype_line: str, key: str, value: str) -> str:
     return f'{vtype_line[:-2]}>\n        <param key="{key}" value="{value}"/>\n    </vType>'
 
 
-def background_types(sc: Scenario, *, instant_lane_change: bool = False) -> list[str]:
+def background_types(sc: Scenario, road: RoadGeometry, *, instant_lane_change: bool = False) -> list[str]:
     """The ``human`` vType distribution (see :class:`controller.config.BackgroundConfig`).
 
     ``instant_lane_change``: the run turns on SUMO's continuous lane change for its AVs (a method
@@ -111,14 +111,14 @@ def background_types(sc: Scenario, *, instant_lane_change: bool = False) -> list
             "color": "0.8,0.8,0.8",
         }
         if instant_lane_change:
-            attrs["maxSpeedLat"] = f"{2.0 * sc.road.lane_width_m / sc.run.step_s:g}"
+            attrs["maxSpeedLat"] = f"{instant_speed_lat_mps(sc, road):g}"
         lines.append("    " + _vtype(f"{HUMAN_TYPE}_{i}", sc, extra=attrs))
     lines.append("    </vTypeDistribution>")
     return lines
 
 
 def traffic_routes_xml(
-    sc: Scenario, layout: MergeLayout, *, seed: int, sumo_drives: bool, instant_lane_change: bool = False
+    sc: Scenario, road: RoadGeometry, *, seed: int, sumo_drives: bool, instant_lane_change: bool = False
 ) -> str:
     """The routes file of one traffic run of ``sc`` with ``seed`` (``sumo_drives``: the method lets SUMO
     drive; ``instant_lane_change``: see :func:`background_types`)."""
@@ -135,7 +135,7 @@ def traffic_routes_xml(
     start = f"{sc.av.start_speed_mps:g}"
     vehicles = [
         f'    <vehicle id="{vid}" type="{av_type if vid.startswith(AV_PREFIX) else HUMAN_TYPE}" '
-        f'route="{ROUTES[origin]}" depart="{t:.3f}" departLane="{layout.depart_lane(origin)}" departPos="base" '
+        f'route="{ROUTES[origin]}" depart="{t:.3f}" departLane="{road.lane(origin).pieces[0].index}" departPos="base" '
         f'departSpeed="{start if vid.startswith(AV_PREFIX) else "max"}"/>'
         for t, vid, origin in arrivals(sc, seed)
     ]
@@ -144,9 +144,9 @@ def traffic_routes_xml(
         f"<!-- scenario {sc.name}, traffic experiment: main {d.main_veh_per_h:g} veh/h, ramp {d.ramp_veh_per_h:g} "
         f"veh/h of which a share {share:g} AVs, {d.arrivals} arrivals -->",
         "<routes>",
-        *background_types(sc, instant_lane_change=instant_lane_change),
+        *background_types(sc, road, instant_lane_change=instant_lane_change),
         *av_types,
-        *(f'    <route id="{ROUTES[k]}" edges="{" ".join(layout.route(k))}"/>' for k in (Lane.MAIN, Lane.RAMP)),
+        *(f'    <route id="{ROUTES[k]}" edges="{" ".join(road.route(k))}"/>' for k in (Lane.MAIN, Lane.RAMP)),
         *vehicles,
         "</routes>",
         "",
@@ -155,9 +155,9 @@ def traffic_routes_xml(
 
 
 def write_traffic_routes(
-    sc: Scenario, layout: MergeLayout, path: Path, *, seed: int, sumo_drives: bool, instant_lane_change: bool = False
+    sc: Scenario, road: RoadGeometry, path: Path, *, seed: int, sumo_drives: bool, instant_lane_change: bool = False
 ) -> Path:
     path = Path(path)
-    xml = traffic_routes_xml(sc, layout, seed=seed, sumo_drives=sumo_drives, instant_lane_change=instant_lane_change)
+    xml = traffic_routes_xml(sc, road, seed=seed, sumo_drives=sumo_drives, instant_lane_change=instant_lane_change)
     path.write_text(xml, encoding="utf-8")
     return path

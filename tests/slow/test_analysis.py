@@ -1,8 +1,11 @@
 """rampctl figures, the report and the notebooks on one small real sweep (built once).
 
-The sweep: proposed, APF and SUMO at three initial distances, two trials, 5 s warm-up
-(18 runs), plus ``rampctl trajectories``. Every headline number of report.md is recomputed
-here from runs.parquet / trajectories.parquet with plain pandas, not with analysis.metrics.
+The sweep: proposed, APF, SUMO and SUMO continuous at three initial distances, two trials,
+5 s warm-up (24 runs), plus ``rampctl trajectories --sweep`` on it. Every headline number of
+report.md is recomputed here from runs.parquet / trajectories.parquet with plain pandas, not
+with analysis.metrics; every per-method row from the runs' own tables
+(tests/oracles/report_reference.py); every run's summary against its steps; the data of
+Figs 6, 7 and 9 against the runs.
 """
 
 from __future__ import annotations
@@ -16,14 +19,20 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from matplotlib.collections import PathCollection
 
-from analysis.figures import FIGURES, write_figures
+from analysis.figures import FIGURES, draw_figure, write_figures
 from analysis.load import load_sweep
+from analysis.metrics import TTC_CAP_S, merge_pet
 from analysis.notebook_exec import NOTEBOOK_DIR, notebooks_for, run_notebook
 from analysis.report import build_report
+from analysis.run_metrics import METHOD_METRICS
 from controller.cli import main
+from controller.methods.registry import METHODS as REGISTRY
+from tests.oracles.report_reference import method_rows
+from tests.oracles.run_reference import physics_violations, run_summary_mismatches
 
-METHODS = ("proposed", "apf", "sumo")
+METHODS = ("proposed", "apf", "sumo", "sumo_lc")
 SWEEP_SETTINGS = [
     "--set",
     f"sweep.methods={list(METHODS)!r}",
@@ -47,7 +56,7 @@ def sweep(tmp_path_factory: pytest.TempPathFactory, paper_toml: Path) -> Path:
     assert len(runs) == N_RUNS and set(runs["method"]) == set(METHODS)
     failed = runs[runs["status"] != "ok"]
     assert failed.empty, failed[["run_id", "status", "error"]].to_string()
-    assert main(["trajectories", str(paper_toml), "--out", str(out / "trajectories")]) == 0
+    assert main(["trajectories", str(paper_toml), "--sweep", str(out), "--out", str(out / "trajectories")]) == 0
     return out
 
 
@@ -75,7 +84,7 @@ def test_every_figure_written_png_and_svg(figures: Path) -> None:
 
 
 def test_missing_trajectories_skip_figs_4_5_with_a_note(sweep: Path, tmp_path: Path) -> None:
-    only = ("fig4_trajectories_curvature", "fig5_mean_curvature")
+    only = ("fig4_trajectories_curvature", "fig5_curvature_ranks")
     write_figures(load_sweep(sweep), tmp_path / "figs", formats=("png",), only=only)
     assert len(list((tmp_path / "figs").iterdir())) == 2
     data = load_sweep(sweep, trajectories_dir=tmp_path / "none")
@@ -129,6 +138,19 @@ def _close(shown: str, value: float, digits: int) -> bool:
     return abs(got - value) <= 0.5 * 10.0**-digits + 1e-9
 
 
+def _modal_rank(per_state: pd.DataFrame, column: str, method: str, *, sharpest: bool) -> int:
+    """The method's most frequent rank over the start states: 1 + the methods more than 2 %
+    (of the larger) below it (above it when ``sharpest``)."""
+    ranks = []
+    for _, r in per_state.groupby("state"):
+        v = r.set_index("method")[column]
+        me, others = v[method], v.drop(method)
+        gap = (others - me) if sharpest else (me - others)
+        ranks.append(1 + int((gap > 0.02 * np.maximum(others.abs(), abs(me))).sum()))
+    counts = pd.Series(ranks).value_counts()
+    return int(min(counts[counts == counts.max()].index))
+
+
 def test_headline_numbers_equal_recomputation(figures: Path) -> None:
     runs = runs_table(figures)
     ok = runs[runs["status"] == "ok"]
@@ -136,11 +158,17 @@ def test_headline_numbers_equal_recomputation(figures: Path) -> None:
     prop, apf = ok[ok["method"] == "proposed"], ok[ok["method"] == "apf"]
     dt = num(prop, "decision_time_s").dropna()
     started = prop[num(prop, "lane_change_start_s").notna()]
-    ttc = num(started, "ttc_fv_at_lane_change_start_s").fillna(np.inf)  # null = inf = no collision course
+    ttc0 = num(started, "ttc_at_lane_change_start_s").fillna(np.inf)  # null = inf = no collision course
+    ttc = num(started, "min_ttc_lane_change_s").fillna(np.inf)
+    lay = load_sweep(figures).layout  # PET: its algorithm is tested on known tracks (tests/unit); here the plumbing
+    pet = merge_pet(
+        load_sweep(figures).fcd, main_lane_y_m=0.0, ramp_lane_y_m=-3.5, vehicle_length_m=lay.vehicle_length_m
+    )
+    pet = pet[pet["run_id"].isin(started["run_id"])]["pet_s"].dropna()
     sp, sa = num(prop, "mean_speed_mps"), num(apf, "mean_speed_mps")
-    traj = pd.read_parquet(figures / "trajectories" / "trajectories.parquet").set_index("method")
-    quintic_rank = int((traj["mean_abs_curvature_1pm"] < traj.loc["quintic", "mean_abs_curvature_1pm"]).sum()) + 1
-    bezier_rank = int((traj["max_abs_curvature_1pm"] > traj.loc["bezier", "max_abs_curvature_1pm"]).sum()) + 1
+    per_state = pd.read_parquet(figures / "trajectories" / "trajectory_states.parquet")
+    quintic_rank = _modal_rank(per_state, "mean_abs_curvature_1pm", "quintic", sharpest=False)
+    bezier_rank = _modal_rank(per_state, "max_abs_curvature_1pm", "bezier", sharpest=True)
     expected = {  # label -> (value, digits shown)
         "Lane-change decision time, mean": (dt.mean(), 3),
         "Lane-change decision time, median": (dt.median(), 3),
@@ -148,8 +176,16 @@ def test_headline_numbers_equal_recomputation(figures: Path) -> None:
         "Lane-change decision time, min": (dt.min(), 3),
         "Lane-change decision time, max": (dt.max(), 3),
         "Runs with a collision (proposed)": (float((num(prop, "collisions") > 0).sum()), 0),
-        "Runs with TTC to the FV > 3 s at the lane-change start": ((ttc > 3).mean() * 100 if len(ttc) else np.nan, 1),
-        "Smallest TTC to the FV at the lane-change start": (ttc.min() if len(ttc) else np.nan, 3),
+        "Smallest 2-D TTC to any neighbour at the lane-change start": (ttc0.min() if len(ttc0) else np.nan, 3),
+        "Lane changes whose 2-D TTC to every neighbour stays > 3 s from start to end": (
+            (ttc > 3).mean() * 100 if len(ttc) else np.nan,
+            1,
+        ),
+        "Smallest 2-D TTC to any neighbour over the lane change": (ttc.min() if len(ttc) else np.nan, 3),
+        "Merges with a PET >= 1 s (paper: 'safe'; the threshold is ours)": (
+            (pet >= 1.0).mean() * 100 if len(pet) else np.nan,
+            1,
+        ),
         "Mean AV speed, Proposed, mean": (sp.mean(), 3),
         "Mean AV speed, Proposed, std": (sp.std(ddof=1), 3),
         "Mean AV speed, APF, mean": (sa.mean(), 3),
@@ -179,23 +215,84 @@ def test_headline_numbers_equal_recomputation(figures: Path) -> None:
     )
 
 
-def test_per_method_merge_numbers_equal_recomputation(figures: Path) -> None:
+def _json_number(v: object) -> float:
+    """report.json writes NaN as null and infinities as text."""
+    return math.nan if v is None else {"inf": math.inf, "-inf": -math.inf}.get(v, v)  # type: ignore[arg-type]
+
+
+def test_every_per_method_row_equals_recomputation(figures: Path) -> None:
+    """Every row of the per-method tables, for each method: report.json's value is the
+    recomputation of tests/oracles/report_reference.py (from runs.parquet and each run's
+    steps, FCD, SSM and tripinfo), and report.md shows it rounded."""
+    runs = runs_table(figures)
+    data = load_sweep(figures)  # the per-run tables; their parsing and clock: test_load_sweep_tables_and_clock
+    numbers = json.loads((figures / "report.json").read_text())["methods"]
+    report = (figures / "report.md").read_text()
+    shown = {g: _method_rows(report, g) for g in ("Merge", "Safety", "Traffic behind the AV", "Comfort")}
+    for i, method in enumerate(METHODS):
+        ok = runs[(runs["status"] == "ok") & (runs["method"] == method)]
+        expected = method_rows(
+            ok,
+            data.steps,
+            data.fcd,
+            data.ssm,
+            data.tripinfo,
+            step_s=data.layout.step_s,
+            road_end_x_m=data.layout.road.main_length_m,
+            main_lane_y_m=data.layout.road.main_lane_y_m,
+            ramp_lane_y_m=data.layout.road.ramp_lane_y_m,
+            vehicle_length_m=data.layout.vehicle_length_m,
+        )
+        assert set(numbers[method]) == set(expected) and len(expected) == len(METHOD_METRICS)
+        for key, value in expected.items():
+            assert _json_number(numbers[method][key]) == pytest.approx(value, rel=1e-9, nan_ok=True), (method, key)
+            group, label = key.split(": ", 1)
+            cell = shown[group][label][i]
+            assert _close(cell, value, len(cell.partition(".")[2])), (method, key, cell, value)
+
+
+def test_every_run_summary_equals_its_steps(sweep: Path) -> None:
+    """The 24 runs behind the report: summary.json against steps.parquet, and the AV's physics
+    for the methods that drive it (not those SUMO drives)."""
+    for run_id, method in runs_table(sweep)[["run_id", "method"]].itertuples(index=False):
+        d = sweep / "runs" / run_id
+        assert run_summary_mismatches(d) == {}, run_id
+        if not REGISTRY[method].sumo_drives:  # SUMO's own lane change is not the controller's physics
+            sc = json.loads((d / "scenario.json").read_text())
+            assert physics_violations(pd.read_parquet(d / "steps.parquet"), sc) == [], run_id
+
+
+def test_figures_show_the_runs(figures: Path) -> None:
+    """The data drawn in Figs 6, 7 and 9 is the runs': decision times and mean speeds from
+    runs.parquet, the mean TTC curve recomputed from each run's steps.parquet."""
+    data = load_sweep(figures)
     runs = runs_table(figures)
     ok = runs[runs["status"] == "ok"]
-    rows = _method_rows((figures / "report.md").read_text(), "Merge")
-    order = ["Proposed", "APF", "SUMO LC2013"]
-    for i, method in enumerate(METHODS):
-        r = ok[ok["method"] == method]
-        merged = r["merged"].astype(bool)
-        x = pd.to_numeric(r["merge_x_m"], errors="coerce").dropna()
-        assert _close(rows["complete runs"][i], len(r), 0), order[i]
-        assert _close(rows["merged [%]"][i], merged.mean() * 100 if len(r) else np.nan, 0), order[i]
-        assert _close(rows["merge position x, mean [m]"][i], x.mean() if len(x) else np.nan, 1), order[i]
-    safety = _method_rows((figures / "report.md").read_text(), "Safety")
-    for i, method in enumerate(METHODS):
-        r = ok[ok["method"] == method]
-        ttc = pd.to_numeric(r["min_ttc_fv_s"], errors="coerce").fillna(np.inf)
-        assert _close(safety["2-D TTC to the FV, smallest [s]"][i], ttc.min() if len(r) else np.nan, 2)
+    labels = dict(zip(METHODS, ("Proposed", "APF", "SUMO LC2013", "SUMO LC2013, continuous")))
+    per_method, by_distance = draw_figure("fig9_mean_speed", data).axes[:2]
+    scatters = [c for c in per_method.collections if isinstance(c, PathCollection)]
+    lines = {line.get_label(): line.get_xydata() for line in by_distance.lines}
+    assert len(scatters) == len(METHODS)
+    for method, scatter in zip(METHODS, scatters):
+        speeds = ok.loc[ok["method"] == method, "mean_speed_mps"]
+        assert sorted(scatter.get_offsets()[:, 1]) == pytest.approx(sorted(speeds))
+        mean = ok[ok["method"] == method].groupby("distance_m")["mean_speed_mps"].mean()
+        assert lines[labels[method]][:, 0] == pytest.approx(mean.index.to_numpy())
+        assert lines[labels[method]][:, 1] == pytest.approx(mean.to_numpy())
+    (one_run,) = [c for c in draw_figure("fig6_decision_time", data).axes[1].collections if c.get_label() == "one run"]
+    shown = one_run.get_offsets()[:, 1]
+    decided = pd.to_numeric(ok.loc[ok["method"] == "proposed", "decision_time_s"], errors="coerce").dropna()
+    assert len(decided) and sorted(shown[np.isfinite(shown)]) == pytest.approx(sorted(decided))
+    curves = {line.get_label(): line.get_xydata() for line in draw_figure("fig7_ttc_from_start", data).axes[0].lines}
+    for method in METHODS:
+        capped: dict[int, list[float]] = {}
+        for run_id in ok.loc[ok["method"] == method, "run_id"]:
+            st = pd.read_parquet(figures / "runs" / run_id / "steps.parquet")
+            for t, ttc in st[["t_rel_s", "ttc_fv_s"]].itertuples(index=False):
+                if not math.isnan(ttc):
+                    capped.setdefault(round(t / data.layout.step_s), []).append(min(ttc, TTC_CAP_S))
+        expected = sorted((k * data.layout.step_s, sum(v) / len(v)) for k, v in capped.items() if len(v) >= 2)
+        assert curves[f"{labels[method]}: mean"] == pytest.approx(np.array(expected)), method
 
 
 def test_report_states_definitions_and_coverage(figures: Path) -> None:
@@ -213,6 +310,13 @@ def test_report_states_definitions_and_coverage(figures: Path) -> None:
         "### Comfort",
         "## Runs",
         "## Figures",
+        "## Choices behind the numbers",
+        "`decision.threshold_s`",
+        "## Decision time: the paper's distribution and the measured one",
+        "## Distributions per method",
+        "fig12_distributions.png",
+        "**PET**",
+        "## Curvature of the trajectory methods (Figs 4-5)",
     ):
         assert needle in report, needle
     runs = runs_table(figures)
@@ -224,7 +328,12 @@ def test_report_states_definitions_and_coverage(figures: Path) -> None:
             if line.startswith("| ")
         )
     }
-    for label, method in (("Proposed", "proposed"), ("APF", "apf"), ("SUMO LC2013", "sumo")):
+    for label, method in (
+        ("Proposed", "proposed"),
+        ("APF", "apf"),
+        ("SUMO LC2013", "sumo"),
+        ("SUMO LC2013, continuous", "sumo_lc"),
+    ):
         r = runs[runs["method"] == method]
         assert int(cov[label][0]) == len(r) and int(cov[label][1]) == int((r["status"] == "ok").sum())
 
@@ -268,6 +377,6 @@ def test_figures_rerun_is_idempotent(figures: Path, tmp_path: Path) -> None:
     shutil.copytree(figures, copy, ignore=shutil.ignore_patterns("figures", "report.*"))
     assert main(["figures", str(copy), "--no-report", "--only", "fig9_mean_speed", "--format", "svg"]) == 0
     first = (copy / "figures" / "fig9_mean_speed.svg").read_bytes()
-    assert main(["figures", str(copy), "--no-report", "--only", "fig9_mean_speed", "--format", "svg"]) == 0
+    assert main(["figures", str(copy), "--no-report", "--only", "fig9_mean_speed", "--format", "svg", "--force"]) == 0
     assert (copy / "figures" / "fig9_mean_speed.svg").read_bytes() == first  # no dates, fixed jitter
     assert not (copy / "report.md").exists()

@@ -26,6 +26,7 @@ from PIL import Image
 from controller.config import from_dict
 from controller.gui.fcd_play import fcd_frame, load_fcd
 from controller.gui.overlay import Style
+from controller.sumo.road import road_for
 
 CLI = [sys.executable, "-m", "controller.cli"]
 XVFB_RUN = shutil.which("xvfb-run")
@@ -40,32 +41,18 @@ def gui_test(fn):
     return pytest.mark.gui(skip(fn))
 
 
-SEGFAULT_RC = 128 + signal.SIGSEGV  # how a shell (xvfb-run) reports a child killed by SIGSEGV
-
-
 def _gui_cli(args: list[str]) -> subprocess.CompletedProcess:
-    """``rampctl ARGS`` under a fresh Xvfb; a second try if sumo-gui hangs or crashes.
-
-    sumo-gui 1.28 under Xvfb now and then never returns from its shutdown, or dies
-    with a segmentation fault (both backends, ``rampctl run --gui`` too; seen about
-    1 run in 30): the test is about the replay, not that.
-    """
+    """``rampctl ARGS`` under a fresh Xvfb, once: sumo-gui's occasional hang or crash at its
+    shutdown is contained by rampctl itself (controller/sumo/process.py)."""
     cmd = [XVFB_RUN, "-a", "-s", "-screen 0 1600x900x24", *CLI, *args]
-    done = None
-    for _ in range(2):
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-        try:
-            out, err = proc.communicate(timeout=GUI_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)  # xvfb-run, Xvfb and rampctl
-            proc.communicate()
-            continue
-        done = subprocess.CompletedProcess(cmd, proc.returncode, out, err)
-        if proc.returncode not in (SEGFAULT_RC, -signal.SIGSEGV):
-            return done
-    if done is not None:
-        return done  # crashed twice: the caller's assertions report it
-    pytest.fail(f"sumo-gui hung twice (> {GUI_TIMEOUT_S} s): {' '.join(args)}")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=GUI_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)  # xvfb-run, Xvfb and rampctl
+        proc.communicate()
+        pytest.fail(f"rampctl did not return within {GUI_TIMEOUT_S} s: {' '.join(args)}")
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
 def _cli(args: list[str], **env: str | None) -> subprocess.CompletedProcess:
@@ -140,8 +127,8 @@ def _check_picture(path: Path, run_dir: Path, at_s: float) -> np.ndarray:
     px_per_m = SIZE[0] / st.view_width_m
     x_av = steps.set_index(steps["t_rel_s"].round(6))["av_x_m"]
     centre_m = x_av[round(at_s - 0.1, 6)] + st.lead_fraction * st.view_width_m
-    road = sc.road
-    view_y_m = 0.5 * (road.main_lane_y_m + road.ramp_lane_y_m)
+    road = road_for(sc)
+    view_y_m = road.lane_line_y_m
     assert _ramp_end_px(img, ramp_y_m=road.ramp_lane_y_m, view_y_m=view_y_m, px_per_m=px_per_m) == pytest.approx(
         SIZE[0] / 2 + (road.ramp_length_m - centre_m) * px_per_m, abs=4
     )

@@ -10,8 +10,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from analysis.choices import choices_table
 from analysis.claims import headline_claims
-from analysis.metrics import TTC_CAP_S, Stats, comfort_metrics, curvature_ranks, ttc_profile
+from analysis.metrics import (
+    BIMODAL_BC,
+    TTC_CAP_S,
+    Stats,
+    bimodality_coefficient,
+    comfort_metrics,
+    merge_pet,
+    rank_distribution,
+    state_ranks,
+    ttc_profile,
+)
 from analysis.notebook_exec import NOTEBOOK_DIR, NOTEBOOKS
 from analysis.report import _table, fmt
 from analysis.sumo_xml import read_collisions, read_fcd, read_ssm, read_tripinfo
@@ -83,16 +94,34 @@ def test_followers_are_the_vehicles_behind_and_their_time_lost() -> None:
     assert f.loc["behind", "first_t_rel_s"] == pytest.approx(0.5)
 
 
-def test_curvature_ranks() -> None:
-    t = pd.DataFrame(
-        {
-            "method": ["quintic", "bezier", "mpc"],
-            "mean_abs_curvature_1pm": [2.0, 3.0, 1.0],
-            "max_abs_curvature_1pm": [5.0, 9.0, 4.0],
-        }
-    )
-    r = curvature_ranks(t).set_index("method")
-    assert r.loc["quintic", "mean_rank"] == 2 and r.loc["bezier", "peak_rank"] == 1 and r.loc["mpc", "mean_rank"] == 1
+def _per_state(mean: list[list[float]], peak: list[list[float]]) -> pd.DataFrame:
+    """trajectory_states.parquet of states s0, s1, ... with quintic, bezier, bspline."""
+    parts = [
+        pd.DataFrame(
+            {
+                "state": f"s{i}",
+                "method": ["quintic", "bezier", "bspline"],
+                "mean_abs_curvature_1pm": m,
+                "max_abs_curvature_1pm": p,
+            }
+        )  # fmt: skip
+        for i, (m, p) in enumerate(zip(mean, peak))
+    ]
+    return pd.concat(parts, ignore_index=True)
+
+
+def test_state_ranks_and_their_distribution() -> None:
+    # s0: clear order; s1: quintic and bezier within 2 % (a tie), bspline lowest
+    t = _per_state([[2.0, 3.0, 1.0], [2.0, 2.03, 1.0], [1.0, 3.0, 2.0]], [[5.0, 9.0, 4.0]] * 3)
+    r = state_ranks(t, "mean_abs_curvature_1pm")
+    got = r.set_index(["state", "method"])
+    assert got.loc[("s1", "bezier"), "rank"] == 2 and bool(got.loc[("s1", "bezier"), "tied"])
+    assert got.loc[("s0", "bezier"), "rank"] == 3 and not bool(got.loc[("s0", "bezier"), "tied"])
+    d = rank_distribution(r)
+    assert d.loc["quintic", ["rank_1", "rank_2", "rank_3", "tied"]].tolist() == [1, 2, 0, 1]
+    assert d.loc["quintic", "modal_rank"] == 2 and d.loc["bezier", "modal_rank"] == 3
+    top = rank_distribution(state_ranks(t, "max_abs_curvature_1pm", descending=True))
+    assert top.loc["bezier", "modal_rank"] == 1 and top.loc["bspline", "modal_rank"] == 3
 
 
 def _runs(method: str, n: int, **cols: float) -> pd.DataFrame:
@@ -107,7 +136,8 @@ def test_claims_agree_with_the_papers_own_numbers() -> None:
         collisions=0.0,
         lane_change_start_s=2.0,
         mean_speed_mps=[21.8, 22.7, 22.3, 22.3],
-        ttc_fv_at_lane_change_start_s=[math.nan, 3.5, 8.0, 4.0],
+        ttc_at_lane_change_start_s=[math.nan, 3.5, 8.0, 4.0],  # null: inf, never on a collision course
+        min_ttc_lane_change_s=[math.nan, 3.2, 5.0, 4.0],
     ).assign(decision_time_s=dt)
     apf = _runs(
         "apf",
@@ -115,19 +145,18 @@ def test_claims_agree_with_the_papers_own_numbers() -> None:
         mean_speed_mps=[17.8, 17.94, 18.08],
         collisions=0.0,
         lane_change_start_s=1.0,
-        ttc_fv_at_lane_change_start_s=1.0,
+        ttc_at_lane_change_start_s=1.0,
+        min_ttc_lane_change_s=1.0,
         decision_time_s=math.nan,
     )
-    traj = pd.DataFrame(
-        {
-            "method": ["quintic", "bezier", "bspline"],
-            "mean_abs_curvature_1pm": [2.0, 3.0, 1.0],
-            "max_abs_curvature_1pm": [5.0, 9.0, 4.0],
-        }
-    )
-    claims = {c.key: c for c in headline_claims(pd.concat([prop, apf]), traj)}
+    pet = pd.DataFrame({"run_id": [f"proposed{i}" for i in range(4)], "pet_s": [1.0, 2.0, 1.5, math.inf]})
+    traj = _per_state([[2.0, 3.0, 1.0], [2.0, 3.0, 1.0], [1.0, 3.0, 2.0]], [[5.0, 9.0, 4.0]] * 3)
+    claims = {c.key: c for c in headline_claims(pd.concat([prop, apf]), traj, pet)}
     assert {k for k, c in claims.items() if c.verdict != "agrees"} == set()
     assert claims["ttc_at_lane_change_start_min_s"].measured == 3.5
+    assert claims["ttc_lane_change_min_s"].measured == 3.2 and "1 never on a collision course" in (
+        claims["ttc_lane_change_min_s"].basis
+    )
     assert claims["decision_time_std"].measured == pytest.approx(np.std(dt, ddof=1))
 
 
@@ -138,15 +167,80 @@ def test_claims_differ_and_say_when_there_is_no_data() -> None:
         collisions=[0.0, 1.0],
         lane_change_start_s=[1.0, math.nan],
         mean_speed_mps=15.0,
-        ttc_fv_at_lane_change_start_s=[2.0, math.nan],
+        ttc_at_lane_change_start_s=[math.nan, math.nan],
+        min_ttc_lane_change_s=[2.0, math.nan],  # the second never started a lane change
         decision_time_s=[2.0, math.nan],
     )
     claims = {c.key: c for c in headline_claims(prop, None)}
     assert claims["collision_runs"].verdict == "differs" and claims["collision_runs"].measured == 1
-    assert claims["ttc_at_lane_change_start_above_3s_pct"].measured == 0.0
+    assert claims["ttc_lane_change_above_3s_pct"].measured == 0.0
+    assert claims["ttc_lane_change_min_s"].verdict == "differs"
+    # inf at the start (no collision course then) holds; it is the manoeuvre's minimum that fails
+    assert claims["ttc_at_lane_change_start_min_s"].verdict == "agrees"
+    assert claims["pet_merge_above_1s_pct"].verdict == "no data"
     assert claims["decision_time_mean"].verdict == "differs"
     assert claims["mean_speed_apf_mean"].verdict == "no data" and claims["speed_gain_over_apf_mps"].verdict == "no data"
     assert claims["quintic_mean_curvature_rank"].verdict == "no data"
+
+
+def _track(vid: str, t: np.ndarray, x: np.ndarray, y: np.ndarray | float, v: float) -> pd.DataFrame:
+    return pd.DataFrame(
+        {"run_id": "r", "vehicle_id": vid, "t_rel_s": t, "x_m": x, "y_m": y, "speed_mps": v, "time_s": t + 30}
+    )
+
+
+def test_merge_pet_of_constant_speeds() -> None:
+    """The AV crosses the lane line (-1.75) at t = 1.05 s and x = 61 m (interpolated between
+    records); a leader at 20 m/s has its rear there 0.8 s earlier, a follower at 25 m/s
+    reaches it 0.5 s after the AV's rear has left it."""
+    t = np.round(np.arange(0.0, 4.0, 0.1), 9)
+    av_x = 40.0 + 20.0 * t
+    av_y = np.clip(-3.5 + 1.75 * (t - 0.55) / 0.5, -3.5, 0.0)  # at the line at t = 1.05
+    t_c, x_c, length = 1.05, 40.0 + 20.0 * 1.05, 4.5
+    lead_x = x_c + length + 20.0 * (t - (t_c - 0.8))  # rear at x_c at t_c - 0.8
+    t_rear_av = t_c + length / 20.0
+    follow_x = x_c + 25.0 * (t - (t_rear_av + 0.5))  # front at x_c 0.5 s after the AV's rear
+    fcd = pd.concat(
+        [
+            _track("av", t, av_x, av_y, 20.0),
+            _track("lead", t, lead_x, 0.0, 20.0),
+            _track("follow", t, follow_x, 0.0, 25.0),
+            _track("ramp", t, av_x - 20.0, -3.5, 20.0),  # on the ramp lane: not a partner
+        ]
+    )
+    pet = merge_pet(fcd, main_lane_y_m=0.0, ramp_lane_y_m=-3.5, vehicle_length_m=length).set_index("run_id")
+    assert pet.loc["r", "merge_conflict_x_m"] == pytest.approx(x_c)
+    assert pet.loc["r", "pet_lead_s"] == pytest.approx(0.8) and pet.loc["r", "pet_follow_s"] == pytest.approx(0.5)
+    assert pet.loc["r", "pet_s"] == pytest.approx(0.5) and pet.loc["r", "pet_partner"] == "follow"
+    # side by side when the AV enters: 0
+    beside = pd.concat([_track("av", t, av_x, av_y, 20.0), _track("b", t, av_x + 1.0, 0.0, 20.0)])
+    assert merge_pet(beside, main_lane_y_m=0.0, ramp_lane_y_m=-3.5, vehicle_length_m=length)["pet_s"].iloc[0] == 0.0
+    # an AV that never leaves the ramp: no PET
+    stay = _track("av", t, av_x, -3.5, 20.0)
+    assert math.isnan(merge_pet(stay, main_lane_y_m=0.0, ramp_lane_y_m=-3.5, vehicle_length_m=length)["pet_s"].iloc[0])
+
+
+def test_bimodality_coefficient_tells_one_group_from_two() -> None:
+    rng = np.random.default_rng(0)
+    one, flat = rng.normal(0.0, 1.0, 2000), rng.uniform(0.0, 1.0, 2000)
+    two = np.concatenate([rng.normal(0.0, 1.0, 1000), rng.normal(6.0, 1.0, 1000)])
+    assert bimodality_coefficient(one) == pytest.approx(1.0 / 3.0, abs=0.03)  # normal: 3 / (0 + 3 + ...) -> 1/3
+    assert bimodality_coefficient(flat) == pytest.approx(BIMODAL_BC, abs=0.03)  # the threshold itself
+    assert bimodality_coefficient(two) > 0.7
+    assert math.isnan(bimodality_coefficient([1.2, 1.2, 1.2, 1.2])) and math.isnan(bimodality_coefficient([1.0, 2.0]))
+
+
+def test_choices_name_their_value_and_the_scenario_files_reason(paper_toml: Path) -> None:
+    scenario = {"decision": {"threshold_s": 0.25}, "planner": {"v_comfort_mps": 24.0}}
+    manifest = {"scenario": scenario, "scenario_file": str(paper_toml), "overrides": ["decision.threshold_s=0.25"]}
+    rows = {r["key"]: r for r in choices_table(manifest)}
+    threshold = rows["`decision.threshold_s`"]
+    assert threshold["value"] == "0.25" and "overridden in this sweep" in threshold["why"]
+    assert "nearest the paper's mean 1.24 s" in threshold["why"]  # paper.toml's comment on that line
+    assert rows["`planner.v_comfort_mps`"]["why"].startswith("not given")
+    assert rows["`road.speed_limit_mps`"]["value"] == "n/a"  # not in this manifest
+    assert any(r["value"] == "3.5" and "sumo_continuous" in k for k, r in rows.items())
+    assert not any("paper" == r["why"].split(":")[0].strip() for r in rows.values())  # the paper's own values
 
 
 def test_report_formatting() -> None:

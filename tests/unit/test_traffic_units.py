@@ -18,7 +18,7 @@ from controller.domain.state import Lane
 from controller.errors import InputError
 from controller.run.fleet import check_traffic
 from controller.sumo.measure import additional_xml, device_options, read_detector, read_meandata, read_trips
-from controller.sumo.net_layout import merge_layout
+from controller.sumo.road import road_for
 from controller.sumo.sim import Sim, SimOutputs
 from controller.sumo.traffic_demand import arrivals, flow_of, traffic_routes_xml
 from controller.sweep.grid import build_grid
@@ -29,21 +29,22 @@ def traffic(root: Path) -> Scenario:
     return load_scenario(root / "scenarios" / "traffic.toml")
 
 
-def test_scenario_and_layout_agree(traffic: Scenario) -> None:
-    layout = merge_layout(traffic)
-    assert (layout.ramp_start_x_m, layout.ramp_end_x_m) == (0.0, 180.0)
-    assert (layout.main_start_x_m, layout.main_end_x_m) == (-500.0, 680.0)
-    assert layout.route(Lane.MAIN) == ("up", "E0", "E1") and layout.route(Lane.RAMP) == ("E0", "E1")
-    assert layout.locate(Lane.MAIN, -250.0, key="k") == ("up_0", 250.0)
-    assert layout.locate(Lane.RAMP, 2.0, key="k") == ("E0_0", 2.0)
-    check_traffic(traffic)
+def test_scenario_and_road_agree(traffic: Scenario) -> None:
+    road = road_for(traffic)
+    assert (road.ramp.start_x_m, road.ramp_length_m) == (0.0, 180.0)
+    assert (road.main.start_x_m, road.main_length_m) == (-500.0, 680.0)
+    assert road.route(Lane.MAIN) == ("up", "E0", "E1") and road.route(Lane.RAMP) == ("E0", "E1")
+    assert road.route_edges == road.route(Lane.MAIN)
+    assert road.main.piece_from(0.0).lane_id == "E0_1" and road.main.piece_at(0.0).lane_id == "up_0"
+    assert road.ramp.pieces[0].index == 0 and road.main.pieces[0].index == 0
+    check_traffic(traffic, road)
 
 
 @pytest.mark.parametrize(
     "override, fragment",
     [
-        ("road.ramp_length_m=170.0", "road.ramp_length_m: 170 m, but the ramp lane's end"),
-        ("road.main_length_m=250.0", "road.main_length_m: 250 m, but the main lane's end"),
+        ("road.ramp_length_m=170.0", "road.ramp_length_m: the scenario says 170 m but the net"),
+        ("road.main_length_m=250.0", "road.main_length_m: the scenario says 250 m but the net"),
         ("measure.downstream_loop_x_m=700.0", "measure.downstream_loop_x_m: x=700 m is off the main lane"),
         ("measure.ramp_loop_x_m=190.0", "measure.ramp_loop_x_m: x=190 m is off the ramp lane"),
         ("hostile.main_platoon=true", "hostile: the perturbations of the paper experiment"),
@@ -53,7 +54,7 @@ def test_traffic_input_errors_name_the_key(traffic: Scenario, override: str, fra
     key, _, value = override.partition("=")
     sc = traffic.with_values({key: {"true": True}.get(value, float(value) if value[0].isdigit() else value)})
     with pytest.raises(InputError, match=re.escape(fragment)):
-        check_traffic(sc)
+        check_traffic(sc, road_for(sc))
 
 
 @pytest.mark.parametrize(
@@ -141,7 +142,7 @@ def test_poisson_rate_and_uniform_headways(traffic: Scenario) -> None:
 
 def test_routes_hold_the_vtype_distribution_and_the_fleet(traffic: Scenario) -> None:
     sc = traffic.with_values({"background.car_follow_model": "IDM", "background.types": 4})
-    root = ET.fromstring(traffic_routes_xml(sc, merge_layout(sc), seed=3, sumo_drives=False))
+    root = ET.fromstring(traffic_routes_xml(sc, road_for(sc), seed=3, sumo_drives=False))
     dist = root.find("vTypeDistribution")
     assert dist is not None and dist.get("id") == "human"
     members = dist.findall("vType")
@@ -152,7 +153,7 @@ def test_routes_hold_the_vtype_distribution_and_the_fleet(traffic: Scenario) -> 
     av = [v for v in root.iter("vehicle") if v.get("id").startswith("av.")]
     assert av and {v.get("type") for v in av} == {"av"} and {v.get("departSpeed") for v in av} == {"22"}
     assert {v.get("route") for v in av} == {"ramp_route"}
-    sumo_root = ET.fromstring(traffic_routes_xml(sc, merge_layout(sc), seed=3, sumo_drives=True))
+    sumo_root = ET.fromstring(traffic_routes_xml(sc, road_for(sc), seed=3, sumo_drives=True))
     assert {v.get("type") for v in sumo_root.iter("vehicle") if v.get("id").startswith("av.")} == {"av_sumo"}
     av_type = next(t for t in root.iter("vType") if t.get("id") == "av")
     assert av_type.get("length") == f"{sc.vehicle.length_m:g}"  # the controlled vehicle's size
@@ -160,7 +161,7 @@ def test_routes_hold_the_vtype_distribution_and_the_fleet(traffic: Scenario) -> 
 
 
 def test_measurement_file_places_every_detector_on_its_lane(traffic: Scenario) -> None:
-    root = ET.fromstring(additional_xml(traffic, merge_layout(traffic)))
+    root = ET.fromstring(additional_xml(traffic, road_for(traffic)))
     loops = {e.get("id"): (e.get("lane"), float(e.get("pos"))) for e in root.iter("inductionLoop")}
     assert loops == {
         "upstream": ("up_0", 250.0),
@@ -179,7 +180,8 @@ def test_measurement_file_places_every_detector_on_its_lane(traffic: Scenario) -
 
 
 def test_command_line_options_replace_drop_and_append(traffic: Scenario, tmp_path: Path) -> None:
-    sim = Sim(traffic, routes=tmp_path / "r.xml", outputs=SimOutputs.in_dir(tmp_path), seed=1)
+    road = road_for(traffic)
+    sim = Sim(traffic, road=road, routes=tmp_path / "r.xml", outputs=SimOutputs.in_dir(tmp_path), seed=1)
     base = sim.command_line()
     assert "--device.ssm.explicit" in base
     sim.set_options({**device_options(traffic), "additional-files": "a.xml"}, ["--lanechange.duration", "2"])
@@ -191,7 +193,8 @@ def test_command_line_options_replace_drop_and_append(traffic: Scenario, tmp_pat
     assert cmd[-2:] == ["--lanechange.duration", "2"]
     assert cmd[cmd.index("--time-to-teleport") + 1] == "-1"  # values that look like options survive
     assert cmd.count("--step-length") == 1
-    paper = Sim(traffic, routes=tmp_path / "r.xml", outputs=SimOutputs.in_dir(tmp_path), seed=1).set_options({}, [])
+    paper = Sim(traffic, road=road, routes=tmp_path / "r.xml", outputs=SimOutputs.in_dir(tmp_path), seed=1)
+    paper.set_options({}, [])
     assert paper.command_line() == base  # nothing to change: the paper experiment's exact command line
 
 
