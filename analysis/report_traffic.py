@@ -20,7 +20,16 @@ from analysis.by_axis import axis_breakdown, cell_columns, mean_ci_text
 from analysis.load import MissingData, SweepData
 from analysis.report import FigureNote, Report, _figures_section, _json_value, _table, fmt
 from analysis.style import method_label
-from analysis.traffic_study import FLOW_AXIS, NO_AVS, SHARE_AXIS, cell_keys, impact, traffic_cells, traffic_runs
+from analysis.traffic_study import (
+    FLOW_AXIS,
+    NO_AVS,
+    SHARE_AXIS,
+    cell_keys,
+    impact,
+    sumo_baseline,
+    traffic_cells,
+    traffic_runs,
+)
 
 QUEUE_TOLERANCE = 0.10  # throughput within this of the inflow: no queue kept growing in the window
 # (column, header, digits, scale): the cell table
@@ -138,7 +147,7 @@ def _impact_section(data: SweepData) -> tuple[list[str], dict[str, Any]]:
     methods = [m for m in data.methods if m in set(runs["method"])]
     lines = ["", f"## What a share of AVs does at {flow:g} veh/h", ""]
     numbers: dict[str, Any] = {}
-    versus = "sumo" if "sumo" in methods else None
+    versus = sumo_baseline(methods)
     rows = []
     for share in shares:
         for m in methods:

@@ -39,6 +39,14 @@ TRAFFIC_VALUES = (
     "av_on_ramp_at_end",
 )
 MAIN_LANE_MIN_Y_M = -1.75  # main-lane vehicles (centre above the lane line) in the speed field
+# what a share of AVs is compared with besides none: SUMO driving them, the fair baseline first
+# (sumo_lc: a lane change that takes time, controller/methods/sumo_continuous.py)
+SUMO_BASELINES = ("sumo_lc", "sumo")
+
+
+def sumo_baseline(methods: list[str]) -> str | None:
+    """The first of :data:`SUMO_BASELINES` the sweep ran, None when it ran neither."""
+    return next((m for m in SUMO_BASELINES if m in methods), None)
 
 
 def group_label(method: str, share: float) -> str:
@@ -138,7 +146,7 @@ def impact(
     flow_veh_per_h: float,
     share: float,
     method: str = "proposed",
-    versus: str = "sumo",
+    versus: str = SUMO_BASELINES[0],
     values: tuple[str, ...] = ("main_delay_s_per_veh", "throughput_veh_per_h", "ramp_delay_s_per_veh"),
 ) -> pd.DataFrame:
     """What a ``share`` of ``method`` AVs does at a main flow, against no AVs and against the same

@@ -177,6 +177,7 @@ class ProposedMethod(Method):
             t_now_s=snap.t_rel_s,
             v_end_mps=v_end,
             clear_y_m=clear if side > 0 else None,
+            score_undrivable=False,  # only a plan that succeeds is kept (the first one for Figs 2-3)
         )
 
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:

@@ -259,6 +259,7 @@ class ArrowClusterPlanner:
         t_now_s: float = 0.0,
         v_end_mps: float | None = None,
         clear_y_m: float | None = None,
+        score_undrivable: bool = True,
     ) -> Plan:
         """Build, score and check all M x N candidates from ``start``; pick the cheapest feasible.
 
@@ -268,6 +269,9 @@ class ArrowClusterPlanner:
         of the ramp lane when that lane ends (see :func:`controller.planning.plan.x_limit_fails`).
         ``v_end_mps``: the x-t end speed (eq. 7's v_comfort; default the configured one).
         ``obstacles``: every vehicle to avoid (FV, RV, leaders ...), predicted over the horizon.
+        ``score_undrivable=False``: when no candidate passes the kinematic checks, skip the traffic
+        stage (the plan fails either way, with the same reasons; U_risk is then NaN). A caller that
+        keeps only plans that succeed (the control loop) saves the obstacle work.
         """
         v1 = self.cfg.v_comfort_mps if v_end_mps is None else v_end_mps
         vals = (
@@ -309,16 +313,8 @@ class ArrowClusterPlanner:
         np.copyto(self._yd, y_mk[:, 1:].transpose(1, 2, 3, 0))
         self._ys[K:] = self._sy * y_target_m
 
-        mot_max, mot_min = self._motion()
-        collision, d_min = self._traffic(start, obstacles)
-
-        # losses: closed-form quadratic forms (float64), (M, N)
-        cy, cx = np.asarray(c_y), np.asarray(c_x)
-        u_yx = self._g_yx @ (cy[:, None] * cy).ravel()
-        u_xt = (self._g_xt @ (cx[:, None] * cx).ravel()).reshape(M, N)
-        u_risk = risk_term(d_min.astype(float)).sum(axis=0).T if d_min is not None else np.zeros((M, N))
-
         # one reason per candidate: the first failing row (REASONS order), "ok" when none
+        mot_max, mot_min = self._motion()
         fails = self._fails
         fails[0] = x_limit_fails(
             start, np.asarray(c_y), self._a_table, self.grid.x_end_m, x_limit_m=x_limit_m, clear_y_m=clear_y_m
@@ -326,8 +322,21 @@ class ArrowClusterPlanner:
         np.less(mot_min, self._lo, out=fails[1:5])
         np.greater(mot_max, self._hi, out=self._fail_tmp)
         fails[1:5] |= self._fail_tmp
+        # the traffic stage's flags come after the kinematic ones: when no candidate can be driven
+        # they change no reason, and no risk picks a candidate
+        drivable = score_undrivable or not fails[:5].any(axis=0).all()
+        collision, d_min = self._traffic(start, obstacles) if drivable else (None, None)
         fails[5] = False if collision is None else collision
         reason = self._code_of_row[fails.argmax(axis=0).T.ravel()]
+
+        # losses: closed-form quadratic forms (float64), (M, N); U_risk NaN when not computed
+        cy, cx = np.asarray(c_y), np.asarray(c_x)
+        u_yx = self._g_yx @ (cy[:, None] * cy).ravel()
+        u_xt = (self._g_xt @ (cx[:, None] * cx).ravel()).reshape(M, N)
+        if d_min is not None:
+            u_risk = risk_term(d_min.astype(float)).sum(axis=0).T
+        else:
+            u_risk = np.full((M, N), 0.0 if drivable or not obstacles else math.nan)
         return self._result(start, t_now_s, np.asarray(c_y), cx[:4], u_yx, u_xt, u_risk, reason, v1)
 
     def is_safe(self, trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour]) -> bool:

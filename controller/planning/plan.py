@@ -130,17 +130,17 @@ class QuinticTrajectory:
         accel its time derivative; steer ``atan(L kappa)``.
         """
         t = max(float(t_rel_s), 0.0)
+        a, b = self.a.tolist(), self.b.tolist()  # plain floats: one sample per control step
         if t >= self.t_end_s:
-            y_end = float(quintic.evaluate(self.a, self.x_end_m))
+            y_end = quintic.evaluate_scalar(a, self.x_end_m)
             return VehicleState(
                 x_m=self.x0_m + self.x_end_m + self.v_end_mps * (t - self.t_end_s),
                 y_m=y_end,
                 heading_rad=0.0,
                 speed_mps=self.v_end_mps,
             )
-        xr = float(quintic.evaluate(self.b, t))
-        xd, xdd = (float(quintic.evaluate(self.b, t, order=r)) for r in (1, 2))
-        y, yp, ypp = (float(quintic.evaluate(self.a, xr, order=r)) for r in (0, 1, 2))
+        xr, xd, xdd = (quintic.evaluate_scalar(b, t, order=r) for r in (0, 1, 2))
+        y, yp, ypp = (quintic.evaluate_scalar(a, xr, order=r) for r in (0, 1, 2))
         v, acc, kappa = motion_along_path(x_dot_mps=xd, x_ddot_mps2=xdd, slope=yp, slope_dx_per_m=ypp)
         return VehicleState(
             x_m=self.x0_m + xr,

@@ -20,6 +20,8 @@ no quadrature. For normalised coefficients the same integral is
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from functools import cache
 from math import factorial
 
 import numpy as np
@@ -70,11 +72,13 @@ def solve(
     return denormalise(solve_unit(p0=p0, v0=v0, a0=a0, p1=p1, v1=v1, a1=a1, T=T), T)
 
 
+@cache  # read-only, built once per order: evaluate() runs on every control step
 def derivative_matrix(order: int) -> NDArray[np.float64]:
     """D (6, 6) with ``(c @ D)`` the coefficients of the ``order``-th derivative."""
     d = np.zeros((NUM_COEFFS, NUM_COEFFS))
     for j in range(order, NUM_COEFFS):
         d[j, j - order] = factorial(j) / factorial(j - order)
+    d.setflags(write=False)
     return d
 
 
@@ -85,6 +89,16 @@ def evaluate(coeffs: ArrayLike, s: ArrayLike, order: int = 0) -> NDArray[np.floa
     out = np.zeros(np.broadcast_shapes(c.shape[:-1], s.shape))
     for j in range(NUM_COEFFS - 1 - order, -1, -1):
         out = out * s + c[..., j]
+    return out
+
+
+def evaluate_scalar(coeffs: Sequence[float], s: float, order: int = 0) -> float:
+    """:func:`evaluate` of one polynomial at one point in plain floats: the same products and
+    sums in the same order, so the same number, without numpy's cost per call on tiny arrays
+    (one trajectory sample per control step)."""
+    out = 0.0
+    for j in range(NUM_COEFFS - 1, order - 1, -1):
+        out = out * s + coeffs[j] * (factorial(j) / factorial(j - order)) if order else out * s + coeffs[j]
     return out
 
 

@@ -19,7 +19,7 @@ from analysis.notebook_exec import NOTEBOOK_DIR, notebooks_for, run_notebook
 from controller.cli import main
 from tests.slow.test_sweep import dask_cluster  # noqa: F401 (the fixture: a local scheduler and two workers)
 
-FLOWS, SHARES, METHODS, SEEDS = (600.0, 1200.0), (0.0, 0.2), ("proposed", "sumo"), 2
+FLOWS, SHARES, METHODS, SEEDS = (600.0, 1200.0), (0.0, 0.2), ("proposed", "sumo_lc"), 2
 SETTINGS = [
     "--set",
     "run.warmup_s=60",
@@ -85,11 +85,11 @@ def test_runs_of_one_seed_share_their_traffic(study: Path) -> None:
     runs = _runs(study).set_index("run_id")
     cols = [c for c in runs.columns if not c.startswith("timing_") and c not in ("method",)]
     a = runs.loc["proposed_s0_demand.main_veh_per_h=600_fleet.av_share=0", cols]
-    b = runs.loc["sumo_s0_demand.main_veh_per_h=600_fleet.av_share=0", cols]
+    b = runs.loc[f"{METHODS[1]}_s0_demand.main_veh_per_h=600_fleet.av_share=0", cols]
     pd.testing.assert_series_equal(a, b, check_names=False)
     assert (
         runs.loc["proposed_s1_demand.main_veh_per_h=1200_fleet.av_share=0.2", "inflow_veh_per_h"]
-        == runs.loc["sumo_s1_demand.main_veh_per_h=1200_fleet.av_share=0.2", "inflow_veh_per_h"]
+        == runs.loc[f"{METHODS[1]}_s1_demand.main_veh_per_h=1200_fleet.av_share=0.2", "inflow_veh_per_h"]
     )
 
 
@@ -114,7 +114,7 @@ def test_report_numbers_are_the_runs_means(study: Path) -> None:
         if cell["group"] == "no AVs":
             sel = runs[(runs["demand.main_veh_per_h"] == flow) & (runs["fleet.av_share"] == 0)]
         else:
-            method = "proposed" if cell["group"].startswith("Proposed") else "sumo"
+            method = "proposed" if cell["group"].startswith("Proposed") else METHODS[1]
             sel = runs[
                 (runs["demand.main_veh_per_h"] == flow) & (runs["fleet.av_share"] > 0) & (runs["method"] == method)
             ]

@@ -153,6 +153,27 @@ def test_vectorised_matches_reference_loop(scene, dtype, variant):
     np.testing.assert_allclose(vec.candidates.yx_coeffs, ref.candidates.yx_coeffs, rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.parametrize("scene", SCENES)
+@pytest.mark.parametrize("x_limit_ahead_m", [math.inf, 50.0, 8.0])  # 8 m: nothing can be driven
+def test_skipping_the_traffic_stage_when_nothing_is_drivable_decides_the_same(scene, x_limit_ahead_m):
+    """``score_undrivable=False`` (the control loop's plans) gives the same reasons, choice and
+    losses; only when no candidate passes the kinematic checks is U_risk left uncomputed (NaN)."""
+    start, obstacles = SCENES[scene]
+    kw = _kwargs(obstacles)
+    kw.update(x_limit_m=start.x_m + x_limit_ahead_m)
+    planner = ArrowClusterPlanner(SMALL, VEH)
+    full, lean = planner.plan(start, **kw), planner.plan(start, **kw, score_undrivable=False)
+    np.testing.assert_array_equal(lean.candidates.reason, full.candidates.reason)
+    assert (lean.ok, lean.chosen, lean.reasons) == (full.ok, full.chosen, full.reasons)
+    kinematic = np.isin(full.candidates.reason, [REASONS.index(r) for r in REASONS[1:6]])
+    if kinematic.all() and obstacles:
+        assert np.isnan(lean.candidates.U_risk).all()
+    else:
+        np.testing.assert_array_equal(lean.candidates.U_risk, full.candidates.U_risk)
+    if x_limit_ahead_m == 8.0:
+        assert not full.ok and full.reasons["x_limit"] == full.candidates.reason.size
+
+
 def test_risk_grows_as_the_fv_closes_in():
     planner = ArrowClusterPlanner(SMALL, VEH)
     smooth = planner.plan(RAMP_START, **_kwargs()).chosen  # the pick without traffic

@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from numpy.polynomial import polynomial as P
 from scipy.integrate import quad
 
@@ -84,3 +86,11 @@ def test_minimum_jerk_lane_change_has_the_textbook_integrals():
     c = quintic.solve(p0=0, v0=0, a0=0, p1=w, v1=0, a1=0, T=D)
     assert quintic.integral_sq_derivative(c, D, 3) == pytest.approx(720 * w**2 / D**5, rel=1e-12)
     assert quintic.integral_sq_derivative(c, D, 2) == pytest.approx(120 * w**2 / (7 * D**3), rel=1e-12)
+
+
+@given(
+    coeffs=st.lists(st.floats(-1e3, 1e3), min_size=6, max_size=6), s=st.floats(-50.0, 250.0), order=st.integers(0, 3)
+)
+def test_scalar_evaluation_is_the_array_one_bit_for_bit(coeffs, s, order):
+    """The control loop's per-step sample uses the plain-float Horner: the same number as numpy's."""
+    assert quintic.evaluate_scalar(coeffs, s, order) == float(quintic.evaluate(np.array(coeffs), s, order))
