@@ -7,7 +7,8 @@ AVs it drives.
    time of each run and their ratio.
 2. A dense fleet (every ramp vehicle an AV, ramp and main 1200 veh/h, 120 s window): the median
    controller time per step (``method.act`` of every AV, ``step_timing.parquet``) by the number of
-   AVs acting in that step, and the share of it spent in the planner.
+   AVs acting in that step, over all steps and over the steps in which no AV waited (stood in the
+   ramp lane: an AV that waits for a gap plans every step), and by the number of AVs waiting.
 
     .venv/bin/python -m benchmarks.fleet [--seeds 0 1 2] [--method proposed]
 """
@@ -44,13 +45,21 @@ def side_by_side(seeds: list[int], method: str, tmp: Path) -> list[dict[str, flo
     return rows
 
 
-def dense_fleet(method: str, tmp: Path) -> pd.DataFrame:
+def dense_fleet(method: str, tmp: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Median controller time per step (us) by AVs acting (all steps; steps with none waiting), and
+    by AVs waiting."""
     settings = ["demand.main_veh_per_h=1200", "demand.ramp_veh_per_h=1200", "fleet.av_share=1.0", "run.measure_s=120"]
     sc = load_scenario(SCENARIO, settings)
     run_to_dir(sc, RunSpec(distance_m=0.0, seed=0, method=method), tmp / "dense")
     timing = pd.read_parquet(tmp / "dense" / "step_timing.parquet")
     acting = timing[timing["avs_acting"] > 0]
-    return acting.groupby("avs_acting")["controller_ns"].agg(steps="size", median_us=lambda v: v.median() / 1e3)
+    free = acting[acting["avs_waiting"] == 0]
+
+    def medians(frame: pd.DataFrame, by: str) -> pd.DataFrame:
+        return frame.groupby(by)["controller_ns"].agg(steps="size", median_us=lambda v: v.median() / 1e3)
+
+    by_acting = medians(acting, "avs_acting").join(medians(free, "avs_acting"), rsuffix="_none_waiting")
+    return by_acting, medians(acting, "avs_waiting")
 
 
 def main() -> None:
@@ -69,9 +78,11 @@ def main() -> None:
                 f"{r['controller_0.2_s']:12.2f} {r['ratio']:6.2f}"
             )
         print(f"median ratio {statistics.median(r['ratio'] for r in rows):.2f}")
-        table = dense_fleet(args.method, tmp)
+        by_acting, by_waiting = dense_fleet(args.method, tmp)
         print(f"\ndense fleet ({args.method} drives every ramp vehicle): controller time per step by AVs acting")
-        print(table.to_string(float_format=lambda v: f"{v:.1f}"))
+        print(by_acting.to_string(float_format=lambda v: f"{v:.1f}"))
+        print("\n... by AVs waiting (standing in the ramp lane)")
+        print(by_waiting.to_string(float_format=lambda v: f"{v:.1f}"))
 
 
 if __name__ == "__main__":

@@ -40,7 +40,7 @@ from controller.run.loop import step_row, vehicle_snapshot
 from controller.run.perturbations import enabled_perturbations, perturbation_summary_fields
 from controller.run.spec import RunSpec
 from controller.run.steplog import RunLog
-from controller.run.summary import RunSummary, SumoCollision, Timing, av_measures
+from controller.run.summary import STOP_SPEED_MPS, RunSummary, SumoCollision, Timing, av_measures
 from controller.run.sumo_setup import make_sim
 from controller.run.traffic_summary import aggregate_avs, traffic_measures
 from controller.sumo.measure import device_options, loops, write_additional
@@ -80,7 +80,8 @@ class FleetRecording:
     log: RunLog = field(default_factory=RunLog)
     avs: dict[str, FleetAV] = field(default_factory=dict)  # in insertion order
     active: list[str] = field(default_factory=list)
-    timing_rows: list[tuple[float, int, int, int]] = field(default_factory=list)  # time, AVs acting, ns, ns
+    # time, AVs acting, of which waiting (standing in the ramp lane), controller ns, SUMO ns
+    timing_rows: list[tuple[float, int, int, int, int]] = field(default_factory=list)
 
     def adopt(self, sim: Sim, sc: Scenario, spec: RunSpec, vid: str) -> None:
         method = make_method(spec.method, sc, sim.road)
@@ -112,7 +113,7 @@ def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> No
             if vid.startswith(AV_PREFIX):
                 rec.adopt(sim, sc, spec, vid)
         last = sim.time_s >= t_end - 1e-9
-        moved, acting, ctrl_ns = [], 0, 0
+        moved, acting, waiting, ctrl_ns = [], 0, 0, 0
         for vid in list(rec.active):
             av = rec.avs[vid]
             snap = vehicle_snapshot(sim, vid, av.t0_s, sc)
@@ -134,6 +135,7 @@ def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> No
             cmd = av.method.act(snap)
             ctrl_ns += time.perf_counter_ns() - c0
             acting += 1
+            waiting += snap.av_lane == Lane.RAMP and snap.av.speed_mps < STOP_SPEED_MPS
             if cmd is not None:
                 sim.move_vehicle(vid, cmd)
                 av.cmd_speed = cmd.speed_mps
@@ -149,7 +151,7 @@ def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> No
                 for vid in {collider, victim} & set(rec.active):
                     av = rec.avs[vid]
                     av.sumo_collisions.append(SumoCollision(round(sim.time_s - av.t0_s, 6), collider, victim, kind))
-        rec.timing_rows.append((sim.time_s, acting, ctrl_ns, time.perf_counter_ns() - s0))
+        rec.timing_rows.append((sim.time_s, acting, waiting, ctrl_ns, time.perf_counter_ns() - s0))
 
 
 def execute_traffic_run(
@@ -246,7 +248,9 @@ def write_traffic_results(
     rundir.write_table(run_dir, rundir.CONTACTS, contacts)
     avs = _per_av(sc, road, spec, rec, steps)
     rundir.write_table(run_dir, AVS, avs)
-    timing_table = pd.DataFrame(rec.timing_rows, columns=["time_s", "avs_acting", "controller_ns", "sumo_ns"])
+    timing_table = pd.DataFrame(
+        rec.timing_rows, columns=["time_s", "avs_acting", "avs_waiting", "controller_ns", "sumo_ns"]
+    )
     rundir.write_table(run_dir, STEP_TIMING, timing_table)
     acting = timing_table[timing_table["avs_acting"] > 0]["controller_ns"].to_numpy()
     timing = Timing(

@@ -19,6 +19,7 @@ import pandas as pd
 import pytest
 
 from controller.config import Scenario, load_scenario
+from controller.domain.state import Lane
 from controller.run.loop import run_to_dir
 from controller.run.spec import RunSpec
 from controller.run.summary import summary_columns
@@ -97,6 +98,24 @@ def test_av_ids_rows_and_per_av_table(runs: dict[str, Path]) -> None:
     assert s["av_count"] == len(avs)
     assert s["av_merged"] == int(avs["merged"].sum())
     assert s["av_ramp_stops"] == int(avs["stopped_on_ramp"].sum())
+
+
+def test_step_timing_counts_the_avs_acting_and_waiting(runs: dict[str, Path], traffic: Scenario) -> None:
+    """Each step's AVs acting are its rows of steps.parquet (the step before), less those handed back at
+    the road end; those waiting stand in the ramp lane (the controller's cost of a stalled AV)."""
+    steps = pd.read_parquet(runs["a"] / "steps.parquet")
+    timing = pd.read_parquet(runs["a"] / "step_timing.parquet")
+    avs = pd.read_parquet(runs["a"] / "avs.parquet")
+    assert len(timing) == round((WARMUP_S + MEASURE_S) / traffic.run.step_s)
+    handed_back = {(r.av_id, round(r.control_end_s, 6)) for r in avs.itertuples() if r.end_reason == "road_end"}
+    acting = steps[[(a, round(t, 6)) not in handed_back for a, t in zip(steps["av_id"], steps["time_s"])]]
+    acting = acting[acting["time_s"] < WARMUP_S + MEASURE_S - 1e-6]
+    at = np.round(timing["time_s"].to_numpy() - traffic.run.step_s, 6)
+    by_step = acting.groupby(np.round(acting["time_s"], 6))
+    assert (by_step.size().reindex(at, fill_value=0).to_numpy() == timing["avs_acting"].to_numpy()).all()
+    stood = by_step.apply(lambda g: int(((g["av_lane"] == Lane.RAMP) & (g["av_speed_mps"] < 0.1)).sum()))
+    assert (stood.reindex(at, fill_value=0).to_numpy() == timing["avs_waiting"].to_numpy()).all()
+    assert (timing["avs_waiting"] <= timing["avs_acting"]).all() and (timing["controller_ns"] >= 0).all()
 
 
 def test_every_av_merges_without_collision_in_low_flows(runs: dict[str, Path]) -> None:
