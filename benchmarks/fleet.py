@@ -9,6 +9,12 @@ AVs it drives.
    controller time per step (``method.act`` of every AV, ``step_timing.parquet``) by the number of
    AVs acting in that step, over all steps and over the steps in which no AV waited (stood in the
    ramp lane: an AV that waits for a gap plans every step), and by the number of AVs waiting.
+3. Per call, against the array code it replaced (same invocation): ``QuinticTrajectory.sample``
+   against the same quintic evaluated through numpy, and one plan of an AV standing 10 m before the
+   ramp end among 20 main-lane vehicles, with the traffic stage skipped when nothing can be driven
+   (``score_undrivable=False``, the control loop's) and without; the waiting AV's own plan (the
+   short cluster, which can be driven from a stop) with the traffic stage in passes of
+   ``OBSTACLE_CHUNK`` obstacles against all at once.
 
     .venv/bin/python -m benchmarks.fleet [--seeds 0 1 2] [--method proposed]
 """
@@ -18,13 +24,22 @@ from __future__ import annotations
 import argparse
 import statistics
 import tempfile
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
 
 from controller.config import load_scenario
+from controller.domain.bicycle import motion_along_path
+from controller.domain.state import Lane, Neighbour, VehicleState
+from controller.methods.proposed import ProposedMethod
+from controller.planning import arrow_cluster, quintic
+from controller.planning.arrow_cluster import ArrowClusterPlanner
+from controller.planning.plan import QuinticTrajectory
 from controller.run.loop import run_to_dir
 from controller.run.spec import RunSpec
+from controller.sumo.road import road_for
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "traffic.toml"
@@ -62,11 +77,80 @@ def dense_fleet(method: str, tmp: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     return by_acting, medians(acting, "avs_waiting")
 
 
+def _median_us(fn: Callable[[], object], repeats: int) -> float:
+    fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        fn()
+        times.append(time.perf_counter_ns() - t0)
+    return statistics.median(times) * 1e-3
+
+
+def _array_sample(tr: QuinticTrajectory, t: float) -> tuple[float, ...]:
+    """The sample's quintic through numpy's array evaluation (the code before quintic.evaluate_scalar)."""
+    xr = float(quintic.evaluate(tr.b, t))
+    xd, xdd = (float(quintic.evaluate(tr.b, t, order=r)) for r in (1, 2))
+    y, yp, ypp = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1, 2))
+    v, acc, kappa = motion_along_path(x_dot_mps=xd, x_ddot_mps2=xdd, slope=yp, slope_dx_per_m=ypp)
+    return xr, y, float(v), float(acc), float(kappa)
+
+
+def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
+    """(what, us, us of the baseline) per call."""
+    sc = load_scenario(SCENARIO)
+    planner = ArrowClusterPlanner(sc.planner, sc.vehicle)
+    start = VehicleState(x_m=40.0, y_m=-3.5, heading_rad=0.0, speed_mps=22.0)
+    kw = {"y_target_m": 0.0, "x_limit_m": 177.0, "desired_speed_mps": sc.av.desired_speed_mps}
+    tr = planner.plan(start, obstacles=[], **kw).trajectory
+    assert tr is not None
+    main_lane = [
+        Neighbour(
+            f"m{i}", Lane.MAIN, VehicleState(x_m=-80.0 + 9.0 * i, y_m=0.0, heading_rad=0.0, speed_mps=8.0), 5.0, 1.8
+        )
+        for i in range(20)
+    ]
+    stopped = VehicleState(x_m=165.0, y_m=-3.5, heading_rad=0.0, speed_mps=0.0)
+    lean = planner.plan(stopped, obstacles=main_lane, score_undrivable=False, **kw)
+    assert not lean.ok and lean.reasons["collision"] == 0  # nothing drivable: the case the skip is for
+    slow = ProposedMethod(sc, road_for(sc)).slow_planner  # the waiting AV's cluster: drivable, so it meets traffic
+    slow_kw = {**kw, "v_end_mps": sc.planner.slow_v_end_band_mps}
+    assert slow.plan(stopped, obstacles=[], **slow_kw).ok
+
+    def in_one_pass() -> object:
+        chunk, arrow_cluster.OBSTACLE_CHUNK = arrow_cluster.OBSTACLE_CHUNK, len(main_lane)
+        try:
+            return slow.plan(stopped, obstacles=main_lane, **slow_kw)
+        finally:
+            arrow_cluster.OBSTACLE_CHUNK = chunk
+
+    return [
+        (
+            f"slow plan, 20 obstacles, {arrow_cluster.OBSTACLE_CHUNK} a pass vs all",
+            _median_us(lambda: slow.plan(stopped, obstacles=main_lane, **slow_kw), repeats),
+            _median_us(in_one_pass, repeats),
+        ),
+        (
+            "QuinticTrajectory.sample",
+            _median_us(lambda: tr.sample(1.23), repeats),
+            _median_us(lambda: _array_sample(tr, 1.23), repeats),
+        ),
+        (
+            "plan, stopped AV, 20 obstacles",
+            _median_us(lambda: planner.plan(stopped, obstacles=main_lane, score_undrivable=False, **kw), repeats),
+            _median_us(lambda: planner.plan(stopped, obstacles=main_lane, **kw), repeats),
+        ),
+    ]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--method", default="proposed")
     args = ap.parse_args()
+    print("per call, median us (baseline: the array code it replaced, same invocation)")
+    for what, us, base in per_call():
+        print(f"{what:32s} {us:9.1f} {base:9.1f}  x{base / us:.1f}")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         rows = side_by_side(args.seeds, args.method, tmp)

@@ -90,6 +90,9 @@ __all__ = [
 ]
 
 _MOTION = ("speed", "accel", "curvature", "lat_accel")  # rows of the motion buffer, in REASONS order
+# obstacles per pass of the traffic stage: each pass's arrays (a few obstacles x samples x
+# candidates) stay near the L2 cache size; a fleet's AV can see 20 or more vehicles
+OBSTACLE_CHUNK = 3
 
 
 def _unit_basis(**nonzero: float) -> NDArray[np.float64]:
@@ -369,10 +372,27 @@ class ArrowClusterPlanner:
     def _traffic(
         self, start: VehicleState, obstacles: Sequence[Neighbour]
     ) -> tuple[NDArray[np.bool_] | None, NDArray[np.floating[Any]] | None]:
-        """Collision flags (N, M) and risk distances d_i (O, N, M) against the predicted obstacles."""
-        n_obs = len(obstacles)
-        if n_obs == 0:
+        """Collision flags (N, M) and risk distances d_i (O, N, M) against the predicted obstacles,
+        :data:`OBSTACLE_CHUNK` obstacles at a time (the same numbers as all at once)."""
+        if not obstacles:
             return None, None
+        K = self._q.shape[0]
+        neg_tv = self._neg_tv  # -t_gap v_AV~, once: after this the motion buffer is free for dx
+        np.multiply(self._mot[0], -self._sx * self.cfg.safety_time_gap_s, out=neg_tv[:K])
+        neg_tv[K:] = self._neg_tv_post
+        parts = [
+            self._traffic_pass(start, obstacles[i : i + OBSTACLE_CHUNK])
+            for i in range(0, len(obstacles), OBSTACLE_CHUNK)
+        ]
+        if len(parts) == 1:
+            return parts[0]
+        return np.logical_or.reduce([hit for hit, _ in parts]), np.concatenate([d for _, d in parts])
+
+    def _traffic_pass(
+        self, start: VehicleState, obstacles: Sequence[Neighbour]
+    ) -> tuple[NDArray[np.bool_], NDArray[np.floating[Any]]]:
+        """:meth:`_traffic` for a few obstacles (``_neg_tv`` set)."""
+        n_obs = len(obstacles)
         K, N, M = self._q.shape
         kx, cfg, veh, dt = self._kx, self.cfg, self.vehicle, self._dt
         sx, sy, tg = self._sx, self._sy, cfg.safety_time_gap_s
@@ -416,9 +436,7 @@ class ArrowClusterPlanner:
             x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m[..., None]
             hi = (sx * (front + tg * pred.speed_mps) + par[:, 6, None, None])[..., None]
 
-        neg_tv = self._neg_tv  # -t_gap v_AV~; after this the motion buffer is free for dx
-        np.multiply(self._mot[0], -sx * tg, out=neg_tv[:K])
-        neg_tv[K:] = self._neg_tv_post
+        neg_tv = self._neg_tv
         dxr, dy = self._dx[:n_obs], self._dy[:n_obs]
         b1, b2 = self._b1[:n_obs], self._b2[:n_obs]
         np.matmul(self._lhs[:, : kx * N].T, rhs, out=dxr.reshape(n_obs, kx * N, M))
