@@ -73,7 +73,9 @@ def dense_fleet(method: str, tmp: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     def medians(frame: pd.DataFrame, by: str) -> pd.DataFrame:
         return frame.groupby(by)["controller_ns"].agg(steps="size", median_us=lambda v: v.median() / 1e3)
 
-    by_acting = medians(acting, "avs_acting").join(medians(free, "avs_acting"), rsuffix="_none_waiting")
+    by_acting = medians(acting, "avs_acting").merge(
+        medians(free, "avs_acting"), how="left", left_index=True, right_index=True, suffixes=("", "_none_waiting")
+    )
     return by_acting, medians(acting, "avs_waiting")
 
 
