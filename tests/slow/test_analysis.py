@@ -29,6 +29,7 @@ from analysis.report import build_report
 from analysis.run_metrics import METHOD_METRICS
 from controller.cli import main
 from controller.methods.registry import METHODS as REGISTRY
+from controller.planning.decision import THRESHOLD_PRINCIPLE
 from tests.oracles.report_reference import method_rows
 from tests.oracles.run_reference import physics_violations, run_summary_mismatches
 
@@ -313,6 +314,7 @@ def test_report_states_definitions_and_coverage(figures: Path) -> None:
         "## Choices behind the numbers",
         "`decision.threshold_s`",
         "## Decision time: the paper's distribution and the measured one",
+        THRESHOLD_PRINCIPLE,  # the threshold named as a choice beside the distribution
         "## Distributions per method",
         "fig12_distributions.png",
         "**PET**",
