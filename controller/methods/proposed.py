@@ -48,6 +48,7 @@ from controller.planning.decision import (
     VirtualTwin,
     adapt_accel,
     evaluate_gaps,
+    ramp_leader_accel,
     select_gap,
 )
 from controller.planning.plan import Plan, QuinticTrajectory
@@ -146,7 +147,15 @@ class ProposedMethod(Method):
             nxt = self._main_step(snap)
         else:  # ramp: toward the chosen gap
             assert self.gap is not None  # chosen above in this phase
-            x, v, a = self.advance(self.state, accel_mps2=self.gap.accel_mps2, stop_at_x_m=self.road.ramp_length_m)
+            # still behind the ramp-lane leader: a gap whose lane change may start now (ready_s = 0)
+            # rolls out without that cap, but no plan was safe, so the AV stays in the ramp lane
+            # (a fleet's AV rear-ended a stopped AV ahead without it: docs/traffic.md)
+            lead = snap.leader(Lane.RAMP, x_m=self.state.x_m)
+            behind = ramp_leader_accel(
+                self.rules, self.state.x_m, self.state.speed_mps, 0.0, None if lead is None else self._car(lead)
+            )
+            accel = max(min(self.gap.accel_mps2, behind), -self.sc.vehicle.max_decel_mps2)
+            x, v, a = self.advance(self.state, accel_mps2=accel, stop_at_x_m=self.road.ramp_length_m)
             nxt = VehicleState(x_m=x, y_m=self.state.y_m, heading_rad=0.0, speed_mps=v, accel_mps2=a)
         self.state = nxt
         phase = Phase.STOP if self.phase == Phase.RAMP and nxt.speed_mps < 0.1 else self.phase
@@ -174,20 +183,20 @@ class ProposedMethod(Method):
         """Every gap of the main lane in sensing range, rolled out from the AV's state."""
         assert self.state is not None, "start() first"
 
-        v_des = self.sc.av.desired_speed_mps
-
-        def car(n: Neighbour) -> Car:
-            # a vehicle speeding up is predicted to go on up to the speed the AV wants
-            return Car(n.vid, n.state.x_m, n.state.speed_mps, n.length_m, max(self._accel.get(n.vid, 0.0), 0.0), v_des)
-
         lead = snap.leader(Lane.RAMP, x_m=self.state.x_m)
         return evaluate_gaps(
             self.rules,
             x_m=self.state.x_m,
             speed_mps=self.state.speed_mps,
-            ramp_leader=None if lead is None else car(lead),
-            main=[car(n) for n in snap.neighbours if n.lane == Lane.MAIN],
+            ramp_leader=None if lead is None else self._car(lead),
+            main=[self._car(n) for n in snap.neighbours if n.lane == Lane.MAIN],
         )
+
+    def _car(self, n: Neighbour) -> Car:
+        """A neighbour for the gap rollouts: a vehicle speeding up is predicted to go on up to the
+        speed the AV wants."""
+        v_des = self.sc.av.desired_speed_mps
+        return Car(n.vid, n.state.x_m, n.state.speed_mps, n.length_m, max(self._accel.get(n.vid, 0.0), 0.0), v_des)
 
     def _ramp_room_m(self) -> float:
         """The ramp left beyond the point where the AV could stop at the ramp-end cap's

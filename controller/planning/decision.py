@@ -434,7 +434,8 @@ def adapt_accel(
     return a
 
 
-def _ramp_leader_accel(rules: GapRules, x: float, v: float, t: float, ramp_leader: Car | None) -> float:
+def ramp_leader_accel(rules: GapRules, x: float, v: float, t: float, ramp_leader: Car | None) -> float:
+    """IDM behind the ramp-lane leader at ``t`` (inf without one): the cap while the AV is in the ramp lane."""
     if ramp_leader is None:
         return math.inf
     return idm_accel(
@@ -467,7 +468,7 @@ def rollout_gap(
         on_ramp = ready == math.inf
         a = adapt_accel(rules, x_m=x, speed_mps=v, t_s=t, leader=leader, on_ramp=on_ramp)
         if on_ramp:  # and so does the ramp-lane leader
-            a = max(min(a, _ramp_leader_accel(rules, x, v, t, ramp_leader)), -rules.max_decel_mps2)
+            a = max(min(a, ramp_leader_accel(rules, x, v, t, ramp_leader)), -rules.max_decel_mps2)
         if k == 0:
             first = a
         v_new = min(max(v + a * h, 0.0), v_des)
