@@ -1,4 +1,5 @@
-"""Every figure of ``rampctl figures``: the paper's Figs 2-9, two on the traffic behind, one on tracking.
+"""Every figure of ``rampctl figures``: the paper's Figs 2-9, two on the traffic behind, one on tracking;
+for a traffic-experiment sweep, the traffic study's figures (:mod:`analysis.figures_fleet`).
 
 Each figure function takes a :class:`~analysis.load.SweepData` and returns a
 :class:`~matplotlib.figure.Figure`, or raises :class:`~analysis.load.MissingData` when the
@@ -15,6 +16,12 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from analysis.figures_baselines import fig4_trajectories_curvature, fig5_curvature_ranks
+from analysis.figures_fleet import (
+    fig_traffic_conflicts,
+    fig_traffic_delay,
+    fig_traffic_speed_field,
+    fig_traffic_throughput,
+)
 from analysis.figures_planner import fig2_trajectory, fig3_loss_landscapes
 from analysis.figures_sweep import (
     fig6_decision_times,
@@ -36,6 +43,7 @@ class FigureSpec:
     name: str  # file stem in figures/
     title: str
     draw: Callable[[SweepData], Figure]
+    experiment: str = "paper"  # the sweeps it is drawn for (SweepData.experiment)
 
 
 FIGURES = (
@@ -75,6 +83,17 @@ FIGURES = (
         "Tracking the plan: lateral error and steering rate per tracking mode (not in the paper)",
         fig13_tracking,
     ),
+    FigureSpec("traffic_delay", "Delay of main-lane and ramp vehicles against main flow", fig_traffic_delay, "traffic"),
+    FigureSpec("traffic_throughput", "Throughput against main flow and inflow", fig_traffic_throughput, "traffic"),
+    FigureSpec(
+        "traffic_speed_field",
+        "Time-space speed field of the merge area, one run per group",
+        fig_traffic_speed_field,
+        "traffic",
+    ),
+    FigureSpec(
+        "traffic_conflicts", "Conflicts (TTC) and collisions against main flow", fig_traffic_conflicts, "traffic"
+    ),
 )
 
 
@@ -84,6 +103,8 @@ def draw_figure(name: str, data: SweepData) -> Figure:
     spec = next((f for f in FIGURES if f.name == name), None)
     if spec is None:
         raise KeyError(f"unknown figure {name!r} (known: {', '.join(f.name for f in FIGURES)})")
+    if spec.experiment != data.experiment:
+        raise MissingData(f"a figure of the {spec.experiment} experiment; this sweep is of the {data.experiment} one")
     with styled():
         return spec.draw(data)
 
@@ -99,7 +120,7 @@ def write_figures(
     # skipped now is not: it would show data this sweep does not have)
     with staged_dir(out, carry_over=lambda entry: bool(only) and entry.stem not in only) as stage:
         for spec in FIGURES:
-            if only and spec.name not in only:
+            if only and spec.name not in only or spec.experiment != data.experiment:
                 continue
             with styled():
                 try:

@@ -474,6 +474,10 @@ class Report:
 
 
 def build_report(data: SweepData, figures: Sequence[FigureNote] = ()) -> Report:
+    from analysis.report_traffic import build_traffic_report, paper_axes_section  # it imports this module
+
+    if data.experiment == "traffic":
+        return build_traffic_report(data, figures)
     per_run = run_metrics(data)
     claims = headline_claims(data.runs, data.trajectory_states, per_run[["run_id", "pet_s"]])
     summary = method_summary(per_run, data.methods)
@@ -482,7 +486,7 @@ def build_report(data: SweepData, figures: Sequence[FigureNote] = ()) -> Report:
     lines = _header(data) + _coverage_section(data) + _claims_section(claims) + _choices_section(data)
     lines += _decision_section(data, figures) + _distributions_section(per_run, data.methods, figures)
     lines += _definitions() + _methods_section(summary, data.methods) + _ttc_section(phases)
-    lines += _tracking_section(data) + _curvature_section(data) + _figures_section(figures)
+    lines += _tracking_section(data) + _curvature_section(data) + paper_axes_section(data) + _figures_section(figures)
     numbers = {
         "sweep_dir": str(data.root),
         "claims": [asdict(c) for c in claims],

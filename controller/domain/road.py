@@ -2,9 +2,11 @@
 
 :func:`controller.sumo.road.read_road` builds a :class:`RoadGeometry` from the net; every
 lane position, length and width the project uses comes from it, never from the scenario.
-Both lanes start at x = 0; the ramp lane is the one that ends (a lane drop), on the right
-of the main lane (lower y). A lane may run over several SUMO edges (the main lane of
-``sumo_net/ramp.net.xml``: ``E0_1`` then ``E1_0``), each a :class:`LanePiece`.
+The road frame's x = 0 is where the ramp lane starts; the main lane starts there too or
+upstream of it (negative x: the traffic experiment's road, ``sumo_net/traffic/``). The ramp
+lane is the one that ends (a lane drop), on the right of the main lane (lower y). A lane may
+run over several SUMO edges (the main lane of ``sumo_net/ramp.net.xml``: ``E0_1`` then
+``E1_0``), each a :class:`LanePiece`.
 """
 
 from __future__ import annotations
@@ -43,6 +45,10 @@ class LaneGeometry:
         """The piece holding a front bumper at ``x_m`` (the earlier one on a boundary)."""
         return next((p for p in self.pieces if p.start_x_m <= x_m <= p.end_x_m), None)
 
+    def piece_from(self, x_m: float) -> LanePiece | None:
+        """The piece a vehicle at ``x_m`` drives on (the later one on a boundary)."""
+        return next((p for p in self.pieces if p.start_x_m <= x_m < p.end_x_m), None)
+
 
 @dataclass(frozen=True)
 class RoadGeometry:
@@ -55,7 +61,7 @@ class RoadGeometry:
 
     @property
     def ramp_length_m(self) -> float:
-        """x of the ramp end (both lanes start at x = 0)."""
+        """x of the ramp end (the ramp lane starts at x = 0)."""
         return self.ramp.end_x_m
 
     @property
@@ -78,5 +84,11 @@ class RoadGeometry:
 
     @property
     def route_edges(self) -> tuple[str, ...]:
-        """The edges from the road start to its end (the route of every vehicle)."""
+        """The edges from the road start to its end (the main lane's route)."""
         return tuple(p.edge_id for p in self.main.pieces)
+
+    def route(self, lane: Lane) -> tuple[str, ...]:
+        """The edges from the start of ``lane`` to the road end (the ramp lane is a lane of
+        the main lane's edge at x = 0)."""
+        x0 = self.lane(lane).start_x_m
+        return tuple(p.edge_id for p in self.main.pieces if p.end_x_m > x0)

@@ -4,7 +4,8 @@
 refuses it with one line naming the net and why; :func:`road_for` also checks the
 scenario's optional ``road.*`` geometry keys against it. Only nets whose lanes are
 straight along +x at constant y can be represented for now: two lateral positions, the
-ramp lane on the right ending before the main lane, both starting at x = 0.
+ramp lane on the right ending before the main lane, starting at x = 0, and the main lane
+starting there or upstream of it (at negative x).
 """
 
 from __future__ import annotations
@@ -94,12 +95,7 @@ def _piece(lane: Any) -> LanePiece:
 
 def _lane(path: str, members: list[tuple[float, LanePiece, float]]) -> LaneGeometry:
     members = sorted(members, key=lambda m: m[1].start_x_m)
-    y, first, width = members[0]
-    if abs(first.start_x_m) > TOL_M:
-        raise InputError(
-            f"road.net_file: {path}: lane {first.lane_id} starts at x={first.start_x_m:g} m; "
-            f"the road must start at x = 0"
-        )
+    y, _, width = members[0]
     for (_, a, _), (_, b, _) in zip(members, members[1:]):
         if abs(b.start_x_m - a.end_x_m) > TOL_M:
             raise InputError(
@@ -116,6 +112,15 @@ def _check_layout(path: str, net: Any, ramp: LaneGeometry, main: LaneGeometry) -
     def refuse(why: str) -> InputError:
         return InputError(f"road.net_file: {path}: {why}")
 
+    if abs(ramp.start_x_m) > TOL_M:
+        raise refuse(
+            f"lane {ramp.pieces[0].lane_id} starts at x={ramp.start_x_m:g} m; the ramp lane must start at x = 0"
+        )
+    if main.start_x_m > TOL_M:
+        raise refuse(
+            f"lane {main.pieces[0].lane_id} starts at x={main.start_x_m:g} m; the main lane must start at "
+            f"x = 0 or before it"
+        )
     if ramp.end_x_m >= main.end_x_m - TOL_M:
         raise refuse(f"both lanes end at x={main.end_x_m:g} m; the ramp lane must end before the main lane")
     if ramp.centre_y_m > main.centre_y_m:
@@ -126,8 +131,9 @@ def _check_layout(path: str, net: Any, ramp: LaneGeometry, main: LaneGeometry) -
     gap = main.centre_y_m - ramp.centre_y_m
     if abs(gap - 0.5 * (ramp.width_m + main.width_m)) > CHECK_TOL_M:
         raise refuse(f"the lane centres are {gap:g} m apart, so the lanes are not side by side")
-    if len(ramp.pieces) != 1 or ramp.pieces[0].edge_id != main.pieces[0].edge_id:
-        raise refuse("the ramp lane must be one lane of the main lane's first edge")
+    beside = main.piece_from(0.0)
+    if len(ramp.pieces) != 1 or beside is None or ramp.pieces[0].edge_id != beside.edge_id:
+        raise refuse("the ramp lane must be one lane of the main lane's edge at x = 0")
     for a, b in zip(main.pieces, main.pieces[1:]):
         to = {c.getToLane().getID() for c in net.getLane(a.lane_id).getOutgoing()}
         if b.lane_id not in to:

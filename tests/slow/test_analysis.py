@@ -24,7 +24,7 @@ from matplotlib.collections import PathCollection
 from analysis.figures import FIGURES, draw_figure, write_figures
 from analysis.load import load_sweep
 from analysis.metrics import TTC_CAP_S, merge_pet
-from analysis.notebook_exec import NOTEBOOK_DIR, NOTEBOOKS, run_notebook
+from analysis.notebook_exec import NOTEBOOK_DIR, notebooks_for, run_notebook
 from analysis.report import build_report
 from analysis.run_metrics import METHOD_METRICS
 from controller.cli import main
@@ -75,7 +75,7 @@ def runs_table(sweep: Path) -> pd.DataFrame:
 def test_every_figure_written_png_and_svg(figures: Path) -> None:
     """Every run is complete (the fixture checks it), so every figure must be drawn."""
     report = (figures / "report.md").read_text()
-    for spec in FIGURES:
+    for spec in (f for f in FIGURES if f.experiment == "paper"):  # a traffic sweep's: tests/slow/test_traffic_study.py
         assert f"{spec.title}: not drawn" not in report, spec.name
         for ext in ("png", "svg"):
             path = figures / "figures" / f"{spec.name}.{ext}"
@@ -364,7 +364,7 @@ def test_load_sweep_tables_and_clock(sweep: Path) -> None:
 
 
 # -- notebooks --------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("name", NOTEBOOKS)
+@pytest.mark.parametrize("name", notebooks_for("paper"))
 def test_notebook_executes(sweep: Path, tmp_path: Path, name: str) -> None:
     nb = run_notebook(NOTEBOOK_DIR / name, sweep_dir=sweep, timeout_s=300)  # raises on a failing cell
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
