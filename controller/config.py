@@ -594,7 +594,14 @@ def _is_number(text: str) -> bool:
 
 
 def _check_traffic_window(sc: Scenario) -> None:
-    """The measurement bins must tile the window [warm-up, warm-up + measure]."""
+    """The measurement bins must tile the window [warm-up, warm-up + measure]; the fleet's AVs are
+    placed as commanded (its loop has no tracking layer or AV disturbance yet)."""
+    if sc.tracking.mode != "perfect":
+        raise InputError(
+            f"tracking.mode: {sc.tracking.mode!r} is for experiment = 'paper'; a fleet is tracked perfectly"
+        )
+    if sc.disturbance.kind != "none":
+        raise InputError(f"disturbance.kind: {sc.disturbance.kind!r} is for experiment = 'paper' (one AV)")
     b = sc.measure.bin_s
     for key, value in (("run.warmup_s", sc.run.warmup_s), ("run.measure_s", sc.run.measure_s)):
         if abs(value / b - round(value / b)) > 1e-9:

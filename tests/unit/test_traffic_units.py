@@ -70,6 +70,8 @@ def test_traffic_input_errors_name_the_key(traffic: Scenario, override: str, fra
         ("sumo.options=['--seed=3']", "sumo.options[0]: --seed=3 is set by the controller"),
         ("sumo.options=['-c', 'x.sumocfg']", "sumo.options[0]: '-c': write SUMO's long option names"),
         ("sumo.additional_files=['nothere.add.xml']", "sumo.additional_files[0]:"),
+        ("tracking.mode='stanley'", "tracking.mode: 'stanley' is for experiment = 'paper'"),
+        ("disturbance.kind='dropout'", "disturbance.kind: 'dropout' is for experiment = 'paper'"),
     ],
 )
 def test_bad_traffic_config_is_one_line_naming_the_field(root: Path, override: str, fragment: str) -> None:
