@@ -174,11 +174,13 @@ class ProposedMethod(Method):
         """Every gap of the main lane in sensing range, rolled out from the AV's state."""
         assert self.state is not None, "start() first"
 
-        v_des = self.sc.av.desired_speed_mps
+        limit = self.sc.road.speed_limit_mps
 
         def car(n: Neighbour) -> Car:
-            # a vehicle speeding up is predicted to go on up to the speed the AV wants
-            return Car(n.vid, n.state.x_m, n.state.speed_mps, n.length_m, max(self._accel.get(n.vid, 0.0), 0.0), v_des)
+            # a vehicle speeding up is predicted to go on up to the lanes' speed limit, what its
+            # driver is given (SUMO: the lane's maxSpeed times the driver's speedFactor, mean 1);
+            # one already faster keeps its speed (Car caps at the larger of the two)
+            return Car(n.vid, n.state.x_m, n.state.speed_mps, n.length_m, max(self._accel.get(n.vid, 0.0), 0.0), limit)
 
         lead = snap.leader(Lane.RAMP, x_m=self.state.x_m)
         return evaluate_gaps(

@@ -9,6 +9,7 @@ ramp lane on the right ending before the main lane, both starting at x = 0.
 
 from __future__ import annotations
 
+import math
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ from controller.domain.road import LaneGeometry, LanePiece, RoadGeometry
 from controller.errors import InputError
 
 TOL_M = 1e-6  # "the same coordinate" in a net (netconvert writes 2 decimals)
+MAX_COORD_M = 1e9  # a lane coordinate beyond this is no road (and would overflow the rounding to TOL_M)
 CHECK_TOL_M = 1e-3  # a scenario value within this of the net's agrees with it
 
 
@@ -64,6 +66,10 @@ def _straight_y(path: str, lane: Any) -> float:
     shape = [(float(x), float(y)) for x, y, *_ in lane.getShape()]
     if len(shape) < 2:
         raise InputError(f"road.net_file: {path}: lane {lane.getID()} has no centre line ({len(shape)} points)")
+    if not all(math.isfinite(c) and abs(c) <= MAX_COORD_M for p in shape for c in p):
+        raise InputError(
+            f"road.net_file: {path}: lane {lane.getID()} has a coordinate beyond {MAX_COORD_M:g} m (or not finite)"
+        )
     xs, ys = [p[0] for p in shape], [p[1] for p in shape]
     straight = max(ys) - min(ys) <= TOL_M and all(b > a for a, b in zip(xs, xs[1:]))
     if not straight:
