@@ -552,7 +552,7 @@ class ProposedMethod(Method):
         assert self.state is not None and self.plan is not None, "commit follows a lane-change plan"
         tr = self.plan.trajectory
         assert tr is not None  # stored plans are ok, so they have one
-        if self._commit_cuts_in(snap, tr):
+        if self._can_stop_on_the_ramp() and self._commit_cuts_in(snap, tr):
             self.phase, self.plan = Phase.ABORT, None
             self.log(snap.t_rel_s, "abort", "committed path would cut in front of a follower: lane keeping")
             return self._keep_lane_step(snap)
@@ -577,6 +577,15 @@ class ProposedMethod(Method):
             speed_mps=speed,
             accel_mps2=(speed - self.state.speed_mps) / self.dt,
         )
+
+    def _can_stop_on_the_ramp(self) -> bool:
+        """Whether braking at the vehicle's limit stops the AV before the ramp lane ends: holding the
+        lane instead of committing is only a way out then (else it stops across the lane line past
+        the ramp end, a standing obstacle half in the main lane: a flow_x2 run)."""
+        st = self.state
+        assert st is not None, "start() first"
+        v = st.speed_mps * math.cos(st.heading_rad)
+        return st.x_m + v * v / (2.0 * self.sc.vehicle.max_decel_mps2) <= self.road.ramp_length_m
 
     def _commit_cuts_in(self, snap: Snapshot, tr: QuinticTrajectory) -> bool:
         """Whether going on along the committed path would break the gap rule with a follower
