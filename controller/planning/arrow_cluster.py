@@ -557,7 +557,12 @@ class ArrowClusterPlanner:
         if self._free_end:
             base[K:, 4] = v1_of[0] * tau
         lhs = self._obs_lhs[:n_obs]
-        const_v = cfg.prediction == "constant_velocity"
+        # idm_follower without the AV's motion is constant velocity unless a vehicle brakes harder
+        # than an emergency (controller.domain.prediction): then the affine path is exact too
+        const_v = cfg.prediction == "constant_velocity" or (
+            cfg.prediction == "idm_follower"
+            and all(o.state.accel_mps2 >= -cfg.follower.emergency_decel_mps2 for o in obstacles)
+        )
         times = self._pred_t if not const_v else self._pred_t32 if lateral else None
         if times is not None:  # the prediction times t_k = T s_k, then T + tau_p
             np.multiply(self.grid.s[:, None, None], t_e, out=times[:K])
