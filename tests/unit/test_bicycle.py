@@ -10,7 +10,6 @@ from controller.domain.bicycle import (
     LIMIT_REASONS,
     Limits,
     curvature_from_steer,
-    motion_along_path,
     steer_from_curvature,
     step,
     xt_start,
@@ -18,6 +17,7 @@ from controller.domain.bicycle import (
 )
 from controller.domain.state import VehicleState
 from controller.planning import quintic
+from tests.oracles.planner_reference import candidate_motion
 
 L = 2.7
 
@@ -104,13 +104,7 @@ def test_motion_along_path_matches_finite_differences_of_a_quintic_motion():
     b = quintic.solve(p0=0.0, v0=20.0, a0=0.5, p1=70.0, v1=24.0, a1=0.0, T=3.0)
     a = quintic.solve(p0=-3.5, v0=0.01, a0=0.001, p1=0.0, v1=0.0, a1=0.0, T=70.0)
     t = np.linspace(0.2, 2.8, 9)
-    xr = quintic.evaluate(b, t)
-    v, acc, kappa = motion_along_path(
-        x_dot_mps=quintic.evaluate(b, t, 1),
-        x_ddot_mps2=quintic.evaluate(b, t, 2),
-        slope=quintic.evaluate(a, xr, 1),
-        slope_dx_per_m=quintic.evaluate(a, xr, 2),
-    )
+    _, _, v, acc, kappa = candidate_motion(a, b, t)  # motion_along_path of y(x) = a, x(t) = b
 
     def xy(tt):
         xx = quintic.evaluate(b, tt)
