@@ -534,7 +534,7 @@ def _check_consistency(sc: Scenario) -> None:
             raise InputError(f"av.{key}: {speed:g} m/s is above vehicle.max_speed_mps ({v.max_speed_mps:g} m/s)")
     check_sumo_options(sc.sumo.options)
     if sc.experiment == "traffic":
-        _check_traffic_window(sc)
+        _check_traffic_experiment(sc)
     for key in sc.sweep.axes:
         if key.startswith("sweep."):
             raise InputError(f"sweep.axes.{key}: cannot sweep over the sweep table itself")
@@ -593,7 +593,7 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def _check_traffic_window(sc: Scenario) -> None:
+def _check_traffic_experiment(sc: Scenario) -> None:
     """The measurement bins must tile the window [warm-up, warm-up + measure]; the fleet's AVs are
     placed as commanded (its loop has no tracking layer or AV disturbance yet)."""
     if sc.tracking.mode != "perfect":
