@@ -3,8 +3,10 @@
 The planner, decision, prediction and safety checks work in a frame where the target lane
 runs straight along +x (eqs 5-11 take "x along the lane, y across"). :class:`ReferenceLine`
 maps between that frame and SUMO's x-y plane, built from a lane's centre-line polyline as
-sumolib gives it (junction-internal lanes included). s is 0 at the polyline's first point,
-d is positive to the left of the driving direction, and a heading in lane coordinates is
+sumolib gives it (junction-internal lanes included). s is 0 at the polyline's first point
+or at a given point along it (the road puts it where the ramp starts to run beside the main
+lane, so that stations upstream of it are negative), d is positive to the left of the
+driving direction, and a heading in lane coordinates is
 measured from the direction of the segment it lies beside (a vehicle that keeps its lane
 has heading 0 in lane coordinates).
 
@@ -13,7 +15,9 @@ the two segments, and within a segment the normal blends linearly from one verte
 to the next, so an offset line (a lane beside the reference at constant d) has no gaps or
 kinks where the reference bends. On a straight stretch both normals are the same and the
 map is exact arithmetic (for the paper's road along +x from x = 0: s = x, d = y bit for
-bit). Beyond either end the end segments are extended straight.
+bit; on a straight road along +x with station 0 at x = 0, upstream too: the origin is a
+vertex and a segment is measured from its end nearer the origin). Beyond either end the
+end segments are extended straight.
 """
 
 from __future__ import annotations
@@ -40,17 +44,22 @@ class LanePoint:
 class ReferenceLine:
     """A polyline reference line with the continuous (s, d) map described in the module."""
 
-    def __init__(self, points: Sequence[tuple[float, float]]) -> None:
+    def __init__(self, points: Sequence[tuple[float, float]], *, origin_m: float = 0.0) -> None:
+        """``origin_m``: the distance along the polyline from its first point that is station 0."""
         pts = _simplified([(float(x), float(y)) for x, y in points])
         if len(pts) < 2:
             raise ValueError(f"a reference line needs two distinct points, got {len(points)}")
+        pts, origin = _with_vertex_at(pts, origin_m)
         self.points: tuple[tuple[float, float], ...] = tuple(pts)
         p = np.asarray(pts, dtype=np.float64)
         seg = np.diff(p, axis=0)
         self._p = p
         self._len = np.hypot(seg[:, 0], seg[:, 1])
         self._t = seg / self._len[:, None]  # unit tangents of the segments
-        self._s = np.concatenate(([0.0], np.cumsum(self._len)))  # station of each vertex
+        along = np.concatenate(([0.0], np.cumsum(self._len)))
+        self._s = along - along[origin]  # station of each vertex
+        # each segment is measured from its vertex nearer station 0 (exact arithmetic there)
+        self._anchor = np.arange(len(self._len)) + (self._s[1:] <= 0.0)
         self._theta = np.arctan2(self._t[:, 1], self._t[:, 0])  # segment headings
         turn = _wrap(np.diff(self._theta))
         half = np.concatenate(([0.0], 0.5 * turn, [0.0]))  # half the turn at each vertex
@@ -72,6 +81,15 @@ class ReferenceLine:
 
     @property
     def length_m(self) -> float:
+        return float(self._s[-1] - self._s[0])
+
+    @property
+    def start_s_m(self) -> float:
+        """Station of the polyline's first point (0, or negative upstream of the origin)."""
+        return float(self._s[0])
+
+    @property
+    def end_s_m(self) -> float:
         return float(self._s[-1])
 
     def _segment_of_s(self, s_m: float) -> int:
@@ -81,13 +99,14 @@ class ReferenceLine:
     def to_world(self, s_m: float, d_m: float, heading_rad: float = 0.0) -> tuple[float, float, float]:
         """(x, y, heading) of the lane-coordinate pose (s, d, heading relative to the line)."""
         i = self._segment_of_s(s_m)
-        along = s_m - float(self._s[i])
-        x0, y0 = float(self._p[i, 0]), float(self._p[i, 1])
+        a = int(self._anchor[i])
+        along = s_m - float(self._s[a])
+        x0, y0 = float(self._p[a, 0]), float(self._p[a, 1])
         tx, ty = float(self._t[i, 0]), float(self._t[i, 1])
         if self._straight[i]:
             nx, ny = float(self._n[i, 0]), float(self._n[i, 1])
         else:
-            u = min(max(along / float(self._len[i]), 0.0), 1.0)  # beyond an end: that end's normal
+            u = min(max((s_m - float(self._s[i])) / float(self._len[i]), 0.0), 1.0)  # beyond an end: its normal
             nx, ny = ((1.0 - u) * self._n[i] + u * self._n[i + 1]).tolist()
         return x0 + along * tx + d_m * nx, y0 + along * ty + d_m * ny, heading_rad + float(self._theta[i])
 
@@ -121,10 +140,12 @@ class ReferenceLine:
         length = float(self._len[i])
         rx, ry = x_m - x0, y_m - y0
         if self._straight[i]:
+            a = int(self._anchor[i])
+            rx, ry = x_m - float(self._p[a, 0]), y_m - float(self._p[a, 1])
             nx, ny = float(self._n[i, 0]), float(self._n[i, 1])
-            along = rx * tx + ry * ty
+            s = float(self._s[a]) + (rx * tx + ry * ty)
             d = (rx * nx + ry * ny) / (nx * nx + ny * ny)  # exact when the line runs along an axis
-            u = along / length
+            u = (s - float(self._s[i])) / length
         else:
             a, b = self._n[i], self._n[i + 1] - self._n[i]
             ex, ey = length * tx, length * ty
@@ -141,12 +162,12 @@ class ReferenceLine:
             nx, ny = (a + u * b).tolist()
             px, py = rx - u * ex, ry - u * ey
             d = (px * nx + py * ny) / (nx * nx + ny * ny)
-            along = u * length
+            s = float(self._s[i]) + u * length
         lo = -math.inf if i == 0 else -1e-9
         hi = math.inf if i == len(self._len) - 1 else 1.0 + 1e-9
         if not clamp and not lo <= u <= hi:
             return None
-        return float(self._s[i]) + along, d
+        return s, d
 
     # -- the line's own shape ---------------------------------------------------------
     def heading_at(self, s_m: float) -> float:
@@ -156,7 +177,7 @@ class ReferenceLine:
     def curvature_at(self, s_m: float) -> float:
         """Curvature (1/m, positive turning left) at station s: each vertex's turn spread
         over the two segments beside it (0 beyond the ends)."""
-        if s_m < 0.0 or s_m > self.length_m:
+        if s_m < self._s[0] or s_m > self._s[-1]:
             return 0.0
         return float(self._kappa[self._segment_of_s(s_m)])
 
@@ -195,6 +216,23 @@ def _root_nearest_unit(c2: float, c1: float, c0: float) -> float:
     q = -0.5 * (c1 + math.copysign(disc, c1))  # the numerically stable pair of roots
     roots = [q / c2] + ([c0 / q] if q != 0.0 else [])
     return min(roots, key=lambda u: max(-u, u - 1.0, 0.0))
+
+
+def _with_vertex_at(pts: list[tuple[float, float]], along_m: float) -> tuple[list[tuple[float, float]], int]:
+    """The polyline with a vertex ``along_m`` from its first point (the nearest end beyond
+    it), and that vertex's index. A vertex of no turn leaves the map's offset lines as they
+    were (the mitre offset of a straight segment is the parallel line either way)."""
+    done = 0.0
+    for i, (a, b) in enumerate(zip(pts, pts[1:])):
+        seg = math.dist(a, b)
+        if along_m - done <= _SAME_POINT_M:
+            return pts, i
+        if along_m - done < seg - _SAME_POINT_M:
+            ahead = along_m - done  # times the unit tangent (exact along an axis)
+            at = (a[0] + ahead * ((b[0] - a[0]) / seg), a[1] + ahead * ((b[1] - a[1]) / seg))
+            return [*pts[: i + 1], at, *pts[i + 1 :]], i + 1
+        done += seg
+    return pts, len(pts) - 1
 
 
 def _simplified(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:

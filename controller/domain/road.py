@@ -3,16 +3,19 @@
 :func:`controller.sumo.road.read_road` builds a :class:`RoadGeometry` from the net; every
 lane position, length and width the project uses comes from it, never from the scenario.
 Positions are lane coordinates (:mod:`controller.domain.frenet`): x is the station along
-the target lane's centre line (the :attr:`RoadGeometry.frame`, 0 where that lane starts),
-y the offset across it (0 on it, positive to the left). So the main (target) lane is at
-y = 0 and the ramp lane (the one that ends) beside it, at minus its distance on the right;
-the planner's "x along the lane, y across" is that frame whatever the net's shape.
+the target lane's centre line (the :attr:`RoadGeometry.frame`), y the offset across it (0
+on it, positive to the left). Station 0 is where the ramp lane starts to run beside the
+main lane (the paper's road: where both lanes start); the main lane may start upstream of
+it, at negative x (the traffic experiment's road, ``sumo_net/traffic/``). So the main
+(target) lane is at y = 0 and the ramp lane (the one that ends) beside it, at minus its
+distance on the right; the planner's "x along the lane, y across" is that frame whatever
+the net's shape.
 
 A lane runs over several SUMO lanes (the main lane of ``sumo_net/ramp.net.xml``: ``E0_1``
 then ``E1_0``; on a net with junction-internal links the internal lanes between them),
 each a :class:`LanePiece`. A ramp piece upstream of where the ramp runs beside the main
 lane (a curved approach that meets it at a junction) is not "beside": its stations are
-measured along its own centre line, counted back from where the ramp joins.
+measured along its own centre line, counted back from 0 where the ramp joins.
 """
 
 from __future__ import annotations
@@ -67,6 +70,10 @@ class LaneGeometry:
         """The (non-internal) piece holding a front bumper at station ``x_m`` (the earlier
         one on a boundary)."""
         return next((p for p in self.pieces if not p.internal and p.start_x_m <= x_m <= p.end_x_m), None)
+
+    def piece_from(self, x_m: float) -> LanePiece | None:
+        """The piece a vehicle at ``x_m`` drives on (the later one on a boundary)."""
+        return next((p for p in self.pieces if p.start_x_m <= x_m < p.end_x_m), None)
 
 
 @dataclass(frozen=True)
@@ -130,7 +137,7 @@ class RoadGeometry:
 
     @property
     def ramp_length_m(self) -> float:
-        """Station of the ramp end."""
+        """Station of the ramp end (station 0: where the ramp starts to run beside the main lane)."""
         return self.ramp.end_x_m
 
     @property
@@ -155,3 +162,7 @@ class RoadGeometry:
     def route_edges(self) -> tuple[str, ...]:
         """The edges from the main lane's start to the road end."""
         return self.main_route
+
+    def route(self, lane: Lane) -> tuple[str, ...]:
+        """The edges from the start of ``lane`` to the road end."""
+        return self.main_route if lane == Lane.MAIN else self.ramp_route

@@ -5,11 +5,13 @@ Phases:
   speed to it (:mod:`controller.planning.decision`: behind the ramp-lane leader, speed
   capped to stop before the ramp end); C_AV and C_vir (V_vir: the speed of a virtual
   twin in the chosen gap) accumulate; once the rule fires, a plan is sought every step.
-- ``lane_change``: the chosen quintic is tracked exactly (moveToXY). Every
+- ``lane_change``: the chosen quintic is the reference the AV follows (exactly, or
+  through the tracking layer, controller/run/vehicle.py). Every
   ``planner.replan_period_s`` the rest of the plan is checked against fresh
   predictions (the main-lane vehicles behind the AV with ``planner.prediction``, as
-  drivers reacting to it under ``idm_follower``); when it became unsafe a new plan is
-  made from the current state, and when none is safe the manoeuvre is aborted.
+  drivers reacting to it under ``idm_follower``); when it became unsafe, or the
+  measured state is off the plan by more than ``tracking.replan_*``, a new plan is made
+  from the measured state, and when none is safe the manoeuvre is aborted.
 - ``abort``: a quintic back to the ramp-lane centre (or lane keeping when none is
   safe and the body is still within the ramp lane: the heading is straightened within
   the steering and lateral-acceleration limits); a main-lane plan is tried every step
@@ -36,6 +38,7 @@ from controller.domain.idm import idm_interaction_accel
 from controller.domain.prediction import EgoMotion, predict
 from controller.domain.road import RoadGeometry
 from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState, body_centre
+from controller.domain.tracking import tracking_error
 from controller.methods.base import Method, vehicle_on_road
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
@@ -48,6 +51,7 @@ from controller.planning.decision import (
     VirtualTwin,
     adapt_accel,
     evaluate_gaps,
+    ramp_leader_accel,
     select_gap,
 )
 from controller.planning.plan import Plan, QuinticTrajectory
@@ -86,6 +90,7 @@ class ProposedMethod(Method):
         self.plan: Plan | None = None
         self.plan_t0_s = 0.0
         self.first_plan: Plan | None = None  # its candidates are stored for Figs 2-3
+        self._target: VehicleState | None = None  # the last command's state
         self._steps_since_check = 0
         self._replan_every = max(1, round(sc.planner.replan_period_s / self.dt))
 
@@ -99,7 +104,9 @@ class ProposedMethod(Method):
     # -- phases ---------------------------------------------------------------------
     def act(self, snap: Snapshot) -> Command:
         assert self.state is not None and self.twin is not None, "start() first"
+        self.state = snap.av  # the measured state: every plan and step starts from it
         t = snap.t_rel_s
+        plan_before = self.plan
         self._track_accelerations(snap)
         if self.phase in (Phase.RAMP, Phase.ABORT):
             self.gap = self._choose_gap(snap)
@@ -122,9 +129,10 @@ class ProposedMethod(Method):
                     self.log(t, "replan_back", "way back found")
         elif self.phase == Phase.LANE_CHANGE:
             self._steps_since_check += 1
-            if self._steps_since_check >= self._replan_every:
+            off = self._off_plan(snap)
+            if off or self._steps_since_check >= self._replan_every:
                 self._steps_since_check = 0
-                self._check_plan(snap)
+                self._check_plan(snap, off_plan=off)
         elif self.phase == Phase.COMMIT and self._try_plan(snap, self.road.main_lane_y_m):
             self.phase = Phase.LANE_CHANGE
             self.log(t, "plan", self._plan_detail())
@@ -148,11 +156,34 @@ class ProposedMethod(Method):
             nxt = self._main_step(snap)
         else:  # ramp: toward the chosen gap
             assert self.gap is not None  # chosen above in this phase
-            x, v, a = self.advance(self.state, accel_mps2=self.gap.accel_mps2, stop_at_x_m=self.road.ramp_length_m)
-            nxt = VehicleState(x_m=x, y_m=self.state.y_m, heading_rad=0.0, speed_mps=v, accel_mps2=a)
-        self.state = nxt
+            # still behind the ramp-lane leader: a gap whose lane change may start now (ready_s = 0)
+            # rolls out without that cap, but no plan was safe, so the AV stays in the ramp lane
+            # (a fleet's AV rear-ended a stopped AV ahead without it: docs/traffic.md)
+            lead = snap.leader(Lane.RAMP, x_m=self.state.x_m)
+            behind = ramp_leader_accel(
+                self.rules, self.state.x_m, self.state.speed_mps, 0.0, None if lead is None else self._car(lead)
+            )
+            accel = max(min(self.gap.accel_mps2, behind), -self.sc.vehicle.max_decel_mps2)
+            x, v, a = self.advance(self.state, accel_mps2=accel, stop_at_x_m=self.road.ramp_length_m)
+            # along the ramp-lane centre: from a measured state beside it (a push) the reference leads back
+            nxt = VehicleState(x_m=x, y_m=self.road.ramp_lane_y_m, heading_rad=0.0, speed_mps=v, accel_mps2=a)
+        # a plan made this step starts at the measured state: the reference now (controller/run/vehicle.py)
+        now = snap.av if self.plan is not None and self.plan is not plan_before else None
+        self.state = self._target = nxt
         phase = Phase.STOP if self.phase == Phase.RAMP and nxt.speed_mps < 0.1 else self.phase
-        return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase)
+        return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase, nxt.steer_rad, now)
+
+    def _off_plan(self, snap: Snapshot) -> str:
+        """Why the measured state is no longer on the plan (``tracking.replan_*``), or "": a
+        tracking error this large is replanned from where the AV is."""
+        ref = self._target  # where the plan had the AV now: the last command, sampled from it
+        assert ref is not None, "a lane change follows a command"
+        lateral = tracking_error(snap.av, ref).lateral_m
+        dv = snap.av.speed_mps - ref.speed_mps
+        tr = self.sc.tracking
+        if abs(lateral) > tr.replan_lateral_m or abs(dv) > tr.replan_speed_mps:
+            return f"off the plan by {lateral:+.3f} m, {dv:+.3f} m/s: "
+        return ""
 
     def _track_accelerations(self, snap: Snapshot) -> None:
         """Each neighbour's acceleration, averaged over ``ACCEL_AVERAGE_S`` from its speed changes
@@ -176,20 +207,21 @@ class ProposedMethod(Method):
         """Every gap of the main lane in sensing range, rolled out from the AV's state."""
         assert self.state is not None, "start() first"
 
-        v_des = self.sc.av.desired_speed_mps
-
-        def car(n: Neighbour) -> Car:
-            # a vehicle speeding up is predicted to go on up to the speed the AV wants
-            return Car(n.vid, n.state.x_m, n.state.speed_mps, n.length_m, max(self._accel.get(n.vid, 0.0), 0.0), v_des)
-
         lead = snap.leader(Lane.RAMP, x_m=self.state.x_m)
         return evaluate_gaps(
             self.rules,
             x_m=self.state.x_m,
             speed_mps=self.state.speed_mps,
-            ramp_leader=None if lead is None else car(lead),
-            main=[car(n) for n in snap.neighbours if n.lane == Lane.MAIN],
+            ramp_leader=None if lead is None else self._car(lead),
+            main=[self._car(n) for n in snap.neighbours if n.lane == Lane.MAIN],
         )
+
+    def _car(self, n: Neighbour) -> Car:
+        """A neighbour for the gap rollouts: a vehicle speeding up is predicted to go on up to the
+        lanes' speed limit, what its driver is given (SUMO: the lane's maxSpeed times the driver's
+        speedFactor, mean 1); one already faster keeps its speed (Car caps at the larger of the two)."""
+        limit = self.sc.road.speed_limit_mps
+        return Car(n.vid, n.state.x_m, n.state.speed_mps, n.length_m, max(self._accel.get(n.vid, 0.0), 0.0), limit)
 
     def _ramp_room_m(self) -> float:
         """The ramp left beyond the point where the AV could stop at the ramp-end cap's
@@ -273,6 +305,7 @@ class ProposedMethod(Method):
                 t_now_s=snap.t_rel_s,
                 v_end_mps=v_end,
                 clear_y_m=clear if side > 0 else None,
+                score_undrivable=False,  # only a plan that succeeds is kept (the first one for Figs 2-3)
             )
             if plan.ok:
                 break
@@ -291,25 +324,27 @@ class ProposedMethod(Method):
             self.first_plan = plan
         return True
 
-    def _check_plan(self, snap: Snapshot) -> None:
-        """Keep the plan while its remainder is safe; otherwise replan or abort."""
+    def _check_plan(self, snap: Snapshot, *, off_plan: str = "") -> None:
+        """Keep the plan while its remainder is safe and the AV on it; otherwise replan or abort."""
         assert self.plan is not None
         assert self.plan.trajectory is not None  # stored plans are ok, so they have one
-        if self._remainder_safe(snap, self.plan.trajectory, snap.t_rel_s - self.plan_t0_s):
+        if not off_plan and self._remainder_safe(snap, self.plan.trajectory, snap.t_rel_s - self.plan_t0_s):
             return
         t = snap.t_rel_s
         if self._try_plan(snap, self.road.main_lane_y_m):
-            self.log(t, "replan", self._plan_detail())
+            self.log(t, "replan", off_plan + self._plan_detail())
             return
         back = self._back_plan(snap)
         if not back.ok and not self._within_ramp_lane():
             self.phase = Phase.COMMIT  # half in the main lane: stopping there or turning back is worse
-            self.log(t, "commit", "no safe plan, body in the main lane: keep the path, brake for what is ahead")
+            self.log(
+                t, "commit", f"{off_plan}no safe plan, body in the main lane: keep the path, brake for what is ahead"
+            )
             return
         self.phase = Phase.ABORT
         self.plan = back if back.ok else None
         self.plan_t0_s = t
-        self.log(t, "abort", "back to the ramp lane" if back.ok else "no safe way back: lane keeping")
+        self.log(t, "abort", off_plan + ("back to the ramp lane" if back.ok else "no safe way back: lane keeping"))
 
     def _remainder_safe(self, snap: Snapshot, tr: QuinticTrajectory, elapsed: float) -> bool:
         """The rest of the lane change against the traffic: the main-lane vehicles behind the AV
@@ -552,7 +587,7 @@ class ProposedMethod(Method):
         assert self.state is not None and self.plan is not None, "commit follows a lane-change plan"
         tr = self.plan.trajectory
         assert tr is not None  # stored plans are ok, so they have one
-        if self._commit_cuts_in(snap, tr):
+        if self._can_stop_on_the_ramp() and self._commit_cuts_in(snap, tr):
             self.phase, self.plan = Phase.ABORT, None
             self.log(snap.t_rel_s, "abort", "committed path would cut in front of a follower: lane keeping")
             return self._keep_lane_step(snap)
@@ -577,6 +612,15 @@ class ProposedMethod(Method):
             speed_mps=speed,
             accel_mps2=(speed - self.state.speed_mps) / self.dt,
         )
+
+    def _can_stop_on_the_ramp(self) -> bool:
+        """Whether braking at the vehicle's limit stops the AV before the ramp lane ends: holding the
+        lane instead of committing is only a way out then (else it stops across the lane line past
+        the ramp end, a standing obstacle half in the main lane: a flow_x2 run)."""
+        st = self.state
+        assert st is not None, "start() first"
+        v = st.speed_mps * math.cos(st.heading_rad)
+        return st.x_m + v * v / (2.0 * self.sc.vehicle.max_decel_mps2) <= self.road.ramp_length_m
 
     def _commit_cuts_in(self, snap: Snapshot, tr: QuinticTrajectory) -> bool:
         """Whether going on along the committed path would break the gap rule with a follower

@@ -110,6 +110,9 @@ __all__ = [
 ]
 
 _MOTION = ("speed", "accel", "curvature", "lat_accel")  # rows of the motion buffer, in REASONS order
+# obstacles per pass of the traffic stage: each pass's arrays (a few obstacles x samples x
+# candidates) stay near the L2 cache size; a fleet's AV can see 20 or more vehicles
+OBSTACLE_CHUNK = 3
 _F64 = NDArray[np.float64]
 _FAR = 1e300  # "unreachable" in the running bounds of the band (finite: it enters an interpolation)
 
@@ -321,6 +324,7 @@ class ArrowClusterPlanner:
         t_now_s: float = 0.0,
         v_end_mps: float | None = None,
         clear_y_m: float | None = None,
+        score_undrivable: bool = True,
     ) -> Plan:
         """Sample, build, score and check all M x N candidates from ``start``; pick the cheapest feasible.
 
@@ -330,6 +334,9 @@ class ArrowClusterPlanner:
         of the ramp lane when that lane ends (see :func:`controller.planning.plan.x_limit_fails`).
         ``v_end_mps``: the x-t end speed (eq. 7's v_comfort; default the configured one).
         ``obstacles``: every vehicle to avoid (FV, RV, leaders ...), predicted over the horizon.
+        ``score_undrivable=False``: when no candidate passes the kinematic checks, skip the traffic
+        stage (the plan fails either way, with the same reasons; U_risk is then NaN). A caller that
+        keeps only plans that succeed (the control loop) saves the obstacle work.
         """
         v1 = self.cfg.v_comfort_mps if v_end_mps is None else v_end_mps
         vals = (
@@ -396,20 +403,10 @@ class ArrowClusterPlanner:
         self._yd[...] = y_mk[:, 1:].transpose(1, 2, 0, 3)
         self._ys[K:] = self._sy * y_target_m
 
-        # 4. check (motion and traffic; the risk distances come out of the traffic stage)
+        # 4. check: motion, then traffic (the risk distances come out of the traffic stage); one
+        # reason per candidate: the first failing row (REASONS order), "ok" when none
         mot_max, mot_min = self._motion()
-        v1_of = (2.0, -v0, -a0 / 6.0) if self._free_end else (0.0, v1, 0.0)
-        v_end = (2.0 * xe_c * tp[:, 4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
-        collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of)
-
-        # 3. score: closed forms and the arc length (float64)
         a_coef = alpha * xp[:, 2:]  # alpha_j / x_e^j
-        i_yx = self._yx_integrals(rows_y[:, 18:], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
-        u_yx = self._w_yx @ i_yx
-        i_xt, u_xt, b_coef = self._xt_integrals(xp, v0, v1, a0, desired_speed_mps)
-        u_risk = risk_term(d_min.astype(float)).sum(axis=0) if d_min is not None else np.zeros((M, N))
-
-        # one reason per candidate: the first failing row (REASONS order), "ok" when none
         fails = self._fails
         fails[0] = x_limit_fails(start, a_coef, x_e, y_target_m=y_target_m, x_limit_m=x_limit_m, clear_y_m=clear_y_m)[
             :, None
@@ -417,8 +414,23 @@ class ArrowClusterPlanner:
         np.less(mot_min, self._lo, out=fails[1:5])
         np.greater(mot_max, self._hi, out=self._fail_tmp)
         fails[1:5] |= self._fail_tmp
+        v1_of = (2.0, -v0, -a0 / 6.0) if self._free_end else (0.0, v1, 0.0)
+        v_end = (2.0 * xe_c * tp[:, 4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
+        # the traffic stage's flags come after the kinematic ones: when no candidate can be driven
+        # they change no reason, and no risk picks a candidate
+        drivable = score_undrivable or not fails[:5].any(axis=0).all()
+        collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of) if drivable else (None, None)
         fails[5] = False if collision is None else collision
         reason = self._code_of_row[fails.argmax(axis=0).ravel()]
+
+        # 3. score: closed forms and the arc length (float64); U_risk NaN when not computed
+        i_yx = self._yx_integrals(rows_y[:, 18:], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
+        u_yx = self._w_yx @ i_yx
+        i_xt, u_xt, b_coef = self._xt_integrals(xp, v0, v1, a0, desired_speed_mps)
+        if d_min is not None:
+            u_risk = risk_term(d_min.astype(float)).sum(axis=0)
+        else:
+            u_risk = np.full((M, N), 0.0 if drivable or not obstacles else math.nan)
         return self._result(start, t_now_s, x_e, t_e, v_end, a_coef, b_coef, i_yx, i_xt, u_yx, u_xt, u_risk, reason)
 
     def is_safe(self, trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour]) -> bool:
@@ -514,13 +526,30 @@ class ArrowClusterPlanner:
         v_end: _F64,
         v1_of: tuple[float, float, float],
     ) -> tuple[NDArray[np.bool_] | None, NDArray[np.floating[Any]] | None]:
-        """Collision flags (M, N) and risk distances d_i (O, M, N) against the predicted obstacles.
+        """Collision flags (M, N) and risk distances d_i (O, M, N) against the predicted obstacles,
+        :data:`OBSTACLE_CHUNK` obstacles a pass (the same numbers as all at once).
 
         ``v_end`` (M, N): each candidate's end speed, ``v1_of`` its coefficients on (x_e/T, 1, T).
         """
-        n_obs = len(obstacles)
-        if n_obs == 0:
+        if not obstacles:
             return None, None
+        K = self._q_buf.shape[0]
+        neg_tv = self._neg_tv  # -t_gap v_AV~, once: after this the motion buffer is free for dx
+        np.multiply(self._mot[0], -self._sx * self.cfg.safety_time_gap_s, out=neg_tv[:K])
+        neg_tv[K:] = -self._sx * self.cfg.safety_time_gap_s * v_end
+        parts = [
+            self._traffic_pass(start, obstacles[i : i + OBSTACLE_CHUNK], t_e, v1_of)
+            for i in range(0, len(obstacles), OBSTACLE_CHUNK)
+        ]
+        if len(parts) == 1:
+            return parts[0]
+        return np.logical_or.reduce([hit for hit, _ in parts]), np.concatenate([d for _, d in parts])
+
+    def _traffic_pass(
+        self, start: VehicleState, obstacles: Sequence[Neighbour], t_e: _F64, v1_of: tuple[float, float, float]
+    ) -> tuple[NDArray[np.bool_], NDArray[np.floating[Any]]]:
+        """:meth:`_traffic` for a few obstacles (``_neg_tv`` set)."""
+        n_obs = len(obstacles)
         K, M, N = self._q_buf.shape
         kx, cfg, veh, dt = self._kx, self.cfg, self.vehicle, self._dt
         sx, sy, tg = self._sx, self._sy, cfg.safety_time_gap_s
@@ -557,7 +586,12 @@ class ArrowClusterPlanner:
         if self._free_end:
             base[K:, 4] = v1_of[0] * tau
         lhs = self._obs_lhs[:n_obs]
-        const_v = cfg.prediction == "constant_velocity"
+        # idm_follower without the AV's motion is constant velocity unless a vehicle brakes harder
+        # than an emergency (controller.domain.prediction): then the affine path is exact too
+        const_v = cfg.prediction == "constant_velocity" or (
+            cfg.prediction == "idm_follower"
+            and all(o.state.accel_mps2 >= -cfg.follower.emergency_decel_mps2 for o in obstacles)
+        )
         times = self._pred_t if not const_v else self._pred_t32 if lateral else None
         if times is not None:  # the prediction times t_k = T s_k, then T + tau_p
             np.multiply(self.grid.s[:, None, None], t_e, out=times[:K])
@@ -577,9 +611,7 @@ class ArrowClusterPlanner:
             x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m
             hi = sx * (front + tg * pred.speed_mps) + par[:, 6, None, None, None]
 
-        neg_tv = self._neg_tv  # -t_gap v_AV~; after this the motion buffer is free for dx
-        np.multiply(self._mot[0], -sx * tg, out=neg_tv[:K])
-        neg_tv[K:] = -sx * tg * v_end
+        neg_tv = self._neg_tv
         dxr, dy = self._dx[:n_obs], self._dy[:n_obs]
         b1, b2 = self._b1[:n_obs], self._b2[:n_obs]
         np.matmul(lhs, self._rhs_o.reshape(-1, M * N), out=dxr.reshape(n_obs, kx, M * N))

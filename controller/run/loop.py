@@ -6,6 +6,7 @@ through :func:`controller.run.rundir.produce`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -18,7 +19,7 @@ import pandas as pd
 
 from controller.config import Scenario
 from controller.domain.footprint import ttc_2d
-from controller.domain.ids import FV_ID, RV_ID
+from controller.domain.ids import AV_ID, FV_ID, RV_ID
 from controller.domain.sensing import Sensor
 from controller.domain.state import Lane, Neighbour, Snapshot
 from controller.files import write_json_atomic
@@ -33,8 +34,10 @@ from controller.run.placement import place_vehicles
 from controller.run.spec import RunSpec, validate_spec
 from controller.run.steplog import RunLog
 from controller.run.summary import RunSummary, SumoCollision, Timing, summarise
+from controller.run.sumo_setup import make_sim
+from controller.run.vehicle import NO_DISTURBANCE, AvVehicle, StepRecord
 from controller.sumo.demand import write_routes
-from controller.sumo.sim import Sim, SimOutputs
+from controller.sumo.sim import Sim
 
 OnStep = Callable[[Sim, Snapshot, Method], None]
 
@@ -76,12 +79,22 @@ def step_row(snap: Snapshot, method: Method, cmd_speed: float, overlap_ids: list
     row["ttc_main_behind_s"] = min((in_range[n.vid] for n in main if n.state.x_m <= av.x_m), default=math.inf)
     row["n_neighbours"] = len(snap.neighbours)
     row["overlap_ids"] = ",".join(overlap_ids)
+    row.update(StepRecord().columns())  # filled once the step's command is executed
     return row
 
 
 def read_snapshot(sim: Sim, t0: float, sc: Scenario) -> Snapshot | None:
     """What the method sees after the last step; None once the AV has left the network."""
-    av = sim.read_av()
+    return vehicle_snapshot(sim, AV_ID, t0, sc, fv_id=FV_ID, rv_id=RV_ID)
+
+
+def vehicle_snapshot(
+    sim: Sim, vid: str, t0: float, sc: Scenario, *, fv_id: str | None = None, rv_id: str | None = None
+) -> Snapshot | None:
+    """What the method driving ``vid`` (controlled since SUMO time ``t0``) sees after the last step,
+    with ``fv_id``/``rv_id`` as its designated front and rear vehicles (none: ``None``); None once
+    ``vid`` has left the network."""
+    av = sim.read_controlled(vid)
     if av is None:
         return None
     return Snapshot(
@@ -91,9 +104,9 @@ def read_snapshot(sim: Sim, t0: float, sc: Scenario) -> Snapshot | None:
         av_lane=av.lane,
         av_length_m=sc.vehicle.length_m,
         av_width_m=sc.vehicle.width_m,
-        fv=sim.read(FV_ID),
-        rv=sim.read(RV_ID),
-        neighbours=sim.surroundings(),
+        fv=sim.read(fv_id) if fv_id is not None else None,
+        rv=sim.read(rv_id) if rv_id is not None else None,
+        neighbours=sim.surroundings_of(vid),
     )
 
 
@@ -119,18 +132,21 @@ def step_loop(
     on_step: OnStep | None,
     sensor: Sensor | None = None,
 ) -> None:
-    """Every step: read, record, perturb, act, move, step; until the road end, the time
-    limit or the AV leaving. The method acts on what ``sensor`` makes of the step (default:
-    the truth); the collision judge, the step log and the perturbations see the truth."""
+    """Every step: read, record, perturb, act, execute (controller/run/vehicle.py), move, step;
+    until the road end, the time limit or the AV leaving. The method acts on what ``sensor``
+    makes of the step's surroundings (default: the truth) and on the AV's measured state; the
+    collision judge, the step log and the perturbations see the truth."""
     judge = ContactJudge(
         length_m=sc.vehicle.length_m, width_m=sc.vehicle.width_m, cut_in_window_s=sc.safety.cut_in_window_s
     )
+    vehicle = AvVehicle(sc)
     rv_held = True
     cmd_speed = math.nan if method.sumo_drives else sc.av.start_speed_mps
     while (snap := read_snapshot(sim, t0, sc)) is not None:
         hits, new_contacts = judge.update(snap.t_rel_s, snap.av, snap.neighbours)
         rec.contacts.extend(new_contacts)
-        rec.log.append(step_row(snap, method, cmd_speed, hits))
+        row = step_row(snap, method, cmd_speed, hits)
+        rec.log.append(row)
         for p in perturbations:
             for detail in p.update(sim, snap):
                 method.log(snap.t_rel_s, "hostile", detail)
@@ -146,7 +162,15 @@ def step_loop(
         if snap.t_rel_s >= sc.run.max_duration_s - 1e-9:
             return
         c0 = time.perf_counter_ns()
-        cmd = method.act(snap if sensor is None else sensor.perceive(snap))
+        seen = snap if sensor is None else sensor.perceive(snap)
+        measured = vehicle.measured(snap.av)  # what SUMO reports, plus the steering held
+        cmd = method.act(dataclasses.replace(seen, av=measured))
+        if cmd is not None:
+            disturbance = NO_DISTURBANCE
+            for p in perturbations:
+                disturbance = disturbance.combine(p.disturbance(snap))
+            cmd, record = vehicle.execute(measured, cmd, disturbance)
+            row.update(record.columns())
         rec.controller_ns.append(time.perf_counter_ns() - c0)
         s0 = time.perf_counter_ns()
         if cmd is not None:
@@ -176,6 +200,10 @@ def execute_run(
     snap, method)`` is called every step (the GUI replay draws with it).
     """
     road = validate_spec(sc, spec)
+    if sc.experiment == "traffic":  # a fleet in real flows: its own loop (docs/traffic.md)
+        from controller.run.fleet import execute_traffic_run
+
+        return execute_traffic_run(sc, road, spec, run_dir, gui=gui, delay_ms=delay_ms)
     method = make_method(spec.method, sc, road) if method is None else method
     run_dir = Path(run_dir)
     _, demand = rundir.write_inputs(sc, run_dir)
@@ -184,17 +212,7 @@ def execute_run(
     perturbations = enabled_perturbations(sc, road)
     rec = Recording()
     wall0 = time.perf_counter()
-    with Sim(
-        sc,
-        road=road,
-        routes=routes,
-        outputs=SimOutputs.in_dir(run_dir),
-        seed=spec.seed,
-        backend=spec.backend,
-        gui=gui,
-        delay_ms=delay_ms,
-        av_lane_change_s=lane_change_s,
-    ) as sim:
+    with make_sim(sc, road, spec, run_dir, routes, gui=gui, delay_ms=delay_ms, av_lane_change_s=lane_change_s) as sim:
         sim.run_until(sc.run.warmup_s)
         placed = place_vehicles(sim, sc, spec, perturbations, sumo_drives=method.sumo_drives)
         t0 = sim.time_s

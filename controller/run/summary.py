@@ -105,7 +105,33 @@ class RunSummary:
     min_ttc_lane_change_partner: str
     min_ttc_main_ahead_lane_change_s: float
     min_ttc_main_behind_lane_change_s: float
+    # the tracking layer (controller/run/vehicle.py): how the commands were executed, and the
+    # largest |error| of the measured state against the reference, |steering| executed, its
+    # |rate|, and the acceleration and deceleration (NaN: the AV never got a command)
+    tracking: str  # tracking.mode
+    max_lateral_error_m: float
+    max_heading_error_rad: float
+    max_steer_rad: float
+    max_steer_rate_radps: float
+    max_accel_mps2: float  # of av_accel_mps2 (SUMO's report), over the whole run
+    max_decel_mps2: float  # ... its largest negative value, as a positive number
     timing: Timing
+    # the traffic experiment (docs/traffic.md): a paper run has one AV and no traffic measures (NaN)
+    experiment: str = "paper"
+    av_count: int = 1  # AVs the run controlled
+    av_merged: int = 0  # ... of which merged (``merged`` for each)
+    av_ramp_stops: int = 0  # ... of which stood in the ramp lane (``stopped_on_ramp``)
+    av_on_ramp_at_end: int = 0  # ... of which were still in the ramp lane when the run ended
+    av_ttc_conflicts: int = 0  # (AV, vehicle) pairs whose 2-D TTC fell below measure.ttc_conflict_s
+    measure_s: float = math.nan  # the measurement window (after the warm-up)
+    inflow_veh_per_h: float = math.nan  # upstream and ramp loops, over the window
+    throughput_veh_per_h: float = math.nan  # downstream loop, over the window
+    main_delay_s_per_veh: float = math.nan  # mean timeLoss (tripinfo) of main-lane trips that ended in the window
+    ramp_delay_s_per_veh: float = math.nan  # ... of ramp trips (human and AV)
+    main_trips: int = 0  # the trips of those means
+    ramp_trips: int = 0
+    co2_g_per_km: float = math.nan  # every vehicle's CO2 per km driven in the window (edge emissions)
+    ssm_conflicts: int = 0  # SUMO's SSM conflicts with a TTC below measure.ttc_conflict_s that began in the window
 
     def to_dict(self, perturbations: dict[str, float]) -> dict[str, Any]:
         return {**dataclasses.asdict(self), **perturbations}
@@ -133,6 +159,13 @@ def _min_finite(values: pd.Series) -> float:
     v = values.to_numpy(dtype=float)
     v = v[~np.isnan(v)]
     return float(v.min()) if v.size else math.inf
+
+
+def _max_abs(values: pd.Series) -> float:
+    """Largest |value| ignoring NaN; NaN when there is none."""
+    v = np.abs(values.to_numpy(dtype=float))
+    v = v[~np.isnan(v)]
+    return float(v.max()) if v.size else math.nan
 
 
 def ramp_overrun_m(road: RoadGeometry, veh: VehicleConfig, steps: pd.DataFrame) -> float:
@@ -164,7 +197,9 @@ def summarise(
     sumo_collisions: Sequence[SumoCollision],
     end_reason: str,
     timing: Timing,
+    vid: str = AV_ID,
 ) -> RunSummary:
+    """The run's summary; ``vid``: the controlled vehicle (a fleet's AV: :func:`av_measures`)."""
     t = steps["t_rel_s"].to_numpy()
     y = steps["av_y_m"].to_numpy()
     x = steps["av_x_m"].to_numpy()
@@ -177,18 +212,18 @@ def summarise(
     ttc_finite = ttc[np.isfinite(ttc)]
     i_start = np.flatnonzero(t == lc_start)
     others = sorted({c.other for c in contacts})
-    collided_with = sorted({c.victim if c.collider == AV_ID else c.collider for c in sumo_collisions})
-    av_caused = {c.other for c in contacts if c.av_at_fault} | {
-        c.victim for c in sumo_collisions if c.collider == AV_ID
-    }
+    collided_with = sorted({c.victim if c.collider == vid else c.collider for c in sumo_collisions})
+    av_caused = {c.other for c in contacts if c.av_at_fault} | {c.victim for c in sumo_collisions if c.collider == vid}
     not_av = (
-        {c.other for c in contacts if not c.av_at_fault} | {c.collider for c in sumo_collisions if c.victim == AV_ID}
+        {c.other for c in contacts if not c.av_at_fault} | {c.collider for c in sumo_collisions if c.victim == vid}
     ) - av_caused
     stopped = (speed < STOP_SPEED_MPS) & (steps["av_lane"] == Lane.RAMP)
     first_stop = np.flatnonzero(stopped.to_numpy())
     stop_x = float(steps["av_x_m"].iloc[first_stop[0]]) if first_stop.size else math.nan
     min_ttc = _min_finite(steps["ttc_min_s"])
     i_min = steps["ttc_min_s"].astype(float).idxmin() if steps["ttc_min_s"].notna().any() else None
+    conflict = steps["ttc_min_s"].to_numpy(dtype=float) < sc.measure.ttc_conflict_s
+    merged = bool(math.isfinite(lc_end)) and not collided_with and not others
     manoeuvre = steps[(t >= lc_start) & (t <= (lc_end if math.isfinite(lc_end) else math.inf))]
     lc_ttc = _min_finite(manoeuvre["ttc_min_s"])
     i_lc = manoeuvre["ttc_min_s"].astype(float).idxmin() if math.isfinite(lc_ttc) else None
@@ -207,7 +242,7 @@ def summarise(
         backend=spec.backend,
         fv_id=FV_ID,
         rv_id=RV_ID,
-        merged=bool(math.isfinite(lc_end)) and not collided_with and not others,
+        merged=merged,
         collisions=max(len(collided_with), len(others)),
         sumo_collisions=len(collided_with),
         project_collisions=len(others),
@@ -236,7 +271,7 @@ def summarise(
         av_caused_collisions=len(av_caused),
         other_caused_collisions=len(not_av),
         contact_kinds=sorted({c.kind for c in contacts}),
-        sumo_av_collider=len({c.victim for c in sumo_collisions if c.collider == AV_ID}),
+        sumo_av_collider=len({c.victim for c in sumo_collisions if c.collider == vid}),
         ramp_stop_x_m=stop_x,
         ramp_stop_room_m=road.ramp_length_m - stop_x,
         ramp_overrun_m=ramp_overrun_m(road, sc.vehicle, steps),
@@ -248,5 +283,76 @@ def summarise(
         min_ttc_lane_change_partner=str(steps.at[i_lc, "ttc_min_id"]) if i_lc is not None else "",
         min_ttc_main_ahead_lane_change_s=over_manoeuvre("ttc_main_ahead_s"),
         min_ttc_main_behind_lane_change_s=over_manoeuvre("ttc_main_behind_s"),
+        tracking=sc.tracking.mode,
+        max_lateral_error_m=_max_abs(steps["track_lat_err_m"]),
+        max_heading_error_rad=_max_abs(steps["track_heading_err_rad"]),
+        max_steer_rad=_max_abs(steps["av_steer_rad"]),
+        max_steer_rate_radps=_max_abs(steps["av_steer_rate_radps"]),
+        max_accel_mps2=float(steps["av_accel_mps2"].max()),
+        max_decel_mps2=float(-steps["av_accel_mps2"].min()),
         timing=timing,
+        av_merged=int(merged),
+        av_ramp_stops=int(stopped.any()),
+        av_ttc_conflicts=len(set(steps["ttc_min_id"].to_numpy()[conflict])),
     )
+
+
+# RunSummary fields that describe the run rather than its controlled vehicle, and the traffic
+# experiment's own: the rest are the per-AV fields of a fleet's avs.parquet
+RUN_FIELDS = frozenset(
+    {"status", "method", "seed", "distance_m", "backend", "fv_id", "rv_id", "end_reason", "sumo_version"}
+    | {"package_version", "scenario", "scenario_sha256", "timing", "experiment", "av_count", "av_merged"}
+    | {"av_ramp_stops", "av_on_ramp_at_end", "measure_s", "inflow_veh_per_h", "throughput_veh_per_h"}
+    | {"main_delay_s_per_veh", "ramp_delay_s_per_veh", "main_trips", "ramp_trips", "co2_g_per_km", "ssm_conflicts"}
+)
+_NO_TIMING = Timing(0.0, 0.0, 0.0, 0.0, 0.0, 0)
+
+
+def av_fields() -> list[str]:
+    """The per-vehicle fields of :class:`RunSummary`, in its order."""
+    return [f.name for f in dataclasses.fields(RunSummary) if f.name not in RUN_FIELDS]
+
+
+def av_measures(
+    sc: Scenario,
+    road: RoadGeometry,
+    spec: RunSpec,
+    steps: pd.DataFrame,
+    *,
+    vid: str,
+    decision_time_s: float | None,
+    event_kinds: Sequence[str],
+    contacts: Sequence[Contact],
+    sumo_collisions: Sequence[SumoCollision],
+) -> dict[str, Any]:
+    """The per-vehicle fields of :func:`summarise` for one controlled vehicle ``vid`` of a fleet
+    (its rows of ``steps.parquet``, its method's decision and events, its contacts and SUMO collisions)."""
+    summary = summarise(
+        sc,
+        road,
+        spec,
+        steps,
+        decision_time_s=decision_time_s,
+        event_kinds=event_kinds,
+        contacts=contacts,
+        sumo_collisions=sumo_collisions,
+        end_reason="",
+        timing=_NO_TIMING,
+        vid=vid,
+    )
+    return {name: getattr(summary, name) for name in av_fields()}
+
+
+def run_identity(sc: Scenario, spec: RunSpec) -> dict[str, Any]:
+    """The :class:`RunSummary` fields that say which run this is, and with what."""
+    return {
+        "status": "ok",
+        "method": spec.method,
+        "seed": spec.seed,
+        "distance_m": spec.distance_m,
+        "backend": spec.backend,
+        "sumo_version": sumo_version(),
+        "package_version": __version__,
+        "scenario": sc.name,
+        "scenario_sha256": sc.sha256(),
+    }

@@ -11,7 +11,7 @@ scenario may name them instead (``road.ramp_lane``, ``road.main_lane``: SUMO lan
 and must when the net has more than one such place. From there both lanes are followed
 upstream to where they begin and the target lane downstream to the road end, through
 junction-internal lanes; the target lane's centre line is the reference line of the lane
-coordinates (docs/nets.md).
+coordinates (docs/nets.md), station 0 where the ramp lane starts to run beside it.
 """
 
 from __future__ import annotations
@@ -67,7 +67,10 @@ def _road(path: str, net: Any, ramp_id: str | None, main_id: str | None) -> Road
     ramp_end, main_at = _merge(net, ramp_id, main_id)
     main_lanes = [*_upstream(net, main_at)[:-1], *_downstream(net, main_at)]
     ramp_lanes = _upstream(net, ramp_end)
-    frame = ReferenceLine(_joined(main_lanes))
+    line = _joined(main_lanes)
+    # station 0 where the ramp starts to run beside the main lane (the paper's road: where both
+    # start); the main lane upstream of it has negative stations (docs/nets.md)
+    frame = ReferenceLine(line, origin_m=_ramp(ReferenceLine(line), ramp_lanes).beside_from_x_m)
     main = LaneGeometry(centre_y_m=0.0, width_m=_width(main_lanes, "main"), pieces=_beside(frame, main_lanes))
     ramp = _ramp(frame, ramp_lanes)
     gap = main.centre_y_m - ramp.centre_y_m
