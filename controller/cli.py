@@ -107,7 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--delay", type=float, default=0.0, help="sumo-gui delay per step in ms")
     r.set_defaults(func=_cmd_run)
 
-    n = sub.add_parser("net", help="rebuild the shipped nets (sumo_net/, sumo_net/nets/*/) with netconvert")
+    n = sub.add_parser(
+        "net", help="rebuild the shipped nets (sumo_net/, sumo_net/traffic/, sumo_net/nets/*/) with netconvert"
+    )
     n.add_argument("--net-dir", default=None, help="only the net of this directory (its one *.netccfg)")
     n.set_defaults(func=_cmd_net)
 

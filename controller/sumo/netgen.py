@@ -2,8 +2,9 @@
 
 Each net directory holds one netconvert configuration, ``<name>.netccfg``, naming its plain
 XML sources (nodes, edges, connections, or an OSM extract) and any options, and the net
-built from it, ``<name>.net.xml``. The paper's road (``sumo_net/ramp.netccfg``) turns
-junction-internal links and offset normalisation off (docs/sumo-notes.md); the nets under
+built from it, ``<name>.net.xml``. The paper's road (``sumo_net/ramp.netccfg``) and the
+traffic experiment's (``sumo_net/traffic/``) turn junction-internal links and offset
+normalisation off (docs/sumo-notes.md); the nets under
 ``sumo_net/nets/`` use netconvert's defaults, as a user's own net would (docs/nets.md).
 netconvert stamps the file with the time of generation; that header comment is stripped
 so that regenerating gives a byte-identical file.
@@ -23,8 +24,8 @@ _HEADER = re.compile(r"<!-- generated on .*?-->\s*", re.DOTALL)
 
 
 def shipped_net_dirs() -> list[Path]:
-    """The paper's net directory and each one under ``sumo_net/nets/``."""
-    return [SUMO_NET, *sorted(p for p in (SUMO_NET / "nets").iterdir() if p.is_dir())]
+    """The paper's net directory, the traffic experiment's and each one under ``sumo_net/nets/``."""
+    return [SUMO_NET, SUMO_NET / "traffic", *sorted(p for p in (SUMO_NET / "nets").iterdir() if p.is_dir())]
 
 
 def net_config(net_dir: Path) -> Path:
