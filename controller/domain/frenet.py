@@ -4,8 +4,8 @@ The planner, decision, prediction and safety checks work in a frame where the ta
 runs straight along +x (eqs 5-11 take "x along the lane, y across"). :class:`ReferenceLine`
 maps between that frame and SUMO's x-y plane, built from a lane's centre-line polyline as
 sumolib gives it (junction-internal lanes included). s is 0 at the polyline's first point
-or at a given point along it (the road puts it where the ramp starts to run beside the main
-lane, so that stations upstream of it are negative), d is positive to the left of the
+or at the foot of a given point (the road gives the point where the ramp starts to run
+beside the main lane, so that stations upstream of it are negative), d is positive to the left of the
 driving direction, and a heading in lane coordinates is
 measured from the direction of the segment it lies beside (a vehicle that keeps its lane
 has heading 0 in lane coordinates).
@@ -44,12 +44,13 @@ class LanePoint:
 class ReferenceLine:
     """A polyline reference line with the continuous (s, d) map described in the module."""
 
-    def __init__(self, points: Sequence[tuple[float, float]], *, origin_m: float = 0.0) -> None:
-        """``origin_m``: the distance along the polyline from its first point that is station 0."""
+    def __init__(self, points: Sequence[tuple[float, float]], *, origin_xy: tuple[float, float] | None = None) -> None:
+        """``origin_xy``: station 0 is the foot of this point on the nearest segment (default:
+        the first point). A vertex of no turn is put there, so the point is on its normal."""
         pts = _simplified([(float(x), float(y)) for x, y in points])
         if len(pts) < 2:
             raise ValueError(f"a reference line needs two distinct points, got {len(points)}")
-        pts, origin = _with_vertex_at(pts, origin_m)
+        pts, origin = (pts, 0) if origin_xy is None else _with_vertex_at(pts, _foot_along(pts, origin_xy))
         self.points: tuple[tuple[float, float], ...] = tuple(pts)
         p = np.asarray(pts, dtype=np.float64)
         seg = np.diff(p, axis=0)
@@ -216,6 +217,22 @@ def _root_nearest_unit(c2: float, c1: float, c0: float) -> float:
     q = -0.5 * (c1 + math.copysign(disc, c1))  # the numerically stable pair of roots
     roots = [q / c2] + ([c0 / q] if q != 0.0 else [])
     return min(roots, key=lambda u: max(-u, u - 1.0, 0.0))
+
+
+def _foot_along(pts: list[tuple[float, float]], xy: tuple[float, float]) -> float:
+    """Distance along the polyline from its first point to the foot of ``xy`` on the segment
+    nearest it."""
+    best = (math.inf, 0.0)  # (distance to the segment, along the polyline)
+    done = 0.0
+    for a, b in zip(pts, pts[1:]):
+        seg = math.dist(a, b)
+        tx, ty = (b[0] - a[0]) / seg, (b[1] - a[1]) / seg
+        along = min(max((xy[0] - a[0]) * tx + (xy[1] - a[1]) * ty, 0.0), seg)
+        dist = math.hypot(a[0] + along * tx - xy[0], a[1] + along * ty - xy[1])
+        if dist < best[0]:
+            best = (dist, done + along)
+        done += seg
+    return best[1]
 
 
 def _with_vertex_at(pts: list[tuple[float, float]], along_m: float) -> tuple[list[tuple[float, float]], int]:

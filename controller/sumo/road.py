@@ -70,7 +70,8 @@ def _road(path: str, net: Any, ramp_id: str | None, main_id: str | None) -> Road
     line = _joined(main_lanes)
     # station 0 where the ramp starts to run beside the main lane (the paper's road: where both
     # start); the main lane upstream of it has negative stations (docs/nets.md)
-    frame = ReferenceLine(line, origin_m=_ramp(ReferenceLine(line), ramp_lanes).beside_from_x_m)
+    first, _ = _first_beside(ReferenceLine(line), ramp_lanes)
+    frame = ReferenceLine(line, origin_xy=_shape(ramp_lanes[first])[0])
     main = LaneGeometry(centre_y_m=0.0, width_m=_width(main_lanes, "main"), pieces=_beside(frame, main_lanes))
     ramp = _ramp(frame, ramp_lanes)
     gap = main.centre_y_m - ramp.centre_y_m
@@ -279,10 +280,9 @@ def _own_line(lane: Any) -> ReferenceLine | None:
     return None if all(p == shape[0] for p in shape) else ReferenceLine(shape)
 
 
-def _ramp(frame: ReferenceLine, lanes: list[Any]) -> LaneGeometry:
-    """The ramp lane: its last lane runs beside the main lane (at the offset of its centre
-    line), and so may the ones before it; those that do not (the approach) are counted back
-    along their own length from the first that does."""
+def _first_beside(frame: ReferenceLine, lanes: list[Any]) -> tuple[int, float]:
+    """(index of the first of the ramp's lanes from which it runs beside the main lane to its
+    end, the offset of its centre line)."""
     offsets = [[frame.to_lane(x, y).d_m for x, y in _shape(lane)] for lane in lanes]
     beside = [max(ds) - min(ds) <= BESIDE_TOL_M for ds in offsets]
     last = lanes[-1]
@@ -295,6 +295,14 @@ def _ramp(frame: ReferenceLine, lanes: list[Any]) -> LaneGeometry:
     first = len(lanes) - 1
     while first > 0 and beside[first - 1] and abs(offsets[first - 1][0] - centre) <= BESIDE_TOL_M:
         first -= 1
+    return first, centre
+
+
+def _ramp(frame: ReferenceLine, lanes: list[Any]) -> LaneGeometry:
+    """The ramp lane: its last lane runs beside the main lane (at the offset of its centre
+    line), and so may the ones before it; those that do not (the approach) are counted back
+    along their own length from the first that does."""
+    first, centre = _first_beside(frame, lanes)
     pieces = list(_beside(frame, lanes[first:]))
     end = pieces[0].start_x_m
     for lane in reversed(lanes[:first]):

@@ -104,3 +104,35 @@ def test_beyond_the_ends_the_line_goes_on_straight():
 def test_a_single_point_is_no_line():
     with pytest.raises(ValueError, match="two distinct points"):
         ReferenceLine([(1.0, 1.0), (1.0, 1.0)])
+
+
+def test_station_0_inside_a_straight_road_is_exact_upstream_too():
+    # the traffic road: the main lane from x = -500, station 0 where the ramp starts (x = 0)
+    line = ReferenceLine([(-500.0, 0.0), (0.0, 0.0), (680.0, 0.0)], origin_xy=(0.0, -3.5))
+    assert line.points == ((-500.0, 0.0), (0.0, 0.0), (680.0, 0.0))  # a vertex at station 0
+    assert (line.start_s_m, line.end_s_m, line.length_m) == (-500.0, 680.0, 1180.0)
+    assert (-0.1 + 500.0) - 500.0 != -0.1  # what measuring from the line's first point would give
+    for x in (-499.9, -250.3, -0.1, 0.0, 0.1, 123.456789, 679.9):
+        for y, h in ((-3.5, 0.0), (0.0, 0.01), (1.2345678, -0.2)):
+            p = line.to_lane(x, y, h)
+            assert (p.s_m, p.d_m, p.heading_rad) == (x, y, h)
+            assert line.to_world(x, y, h) == (x, y, h)
+    assert line.curvature_at(-100.0) == 0.0
+
+
+def test_moving_station_0_along_a_curve_shifts_the_stations_and_keeps_the_lanes():
+    plain = ReferenceLine(ARC)
+    origin = 37.3  # inside a segment: it gets a vertex of no turn
+    moved = ReferenceLine(ARC, origin_xy=plain.to_world(origin, 0.0)[:2])
+    assert len(moved.points) == len(plain.points) + 1
+    assert moved.start_s_m == pytest.approx(-origin, abs=1e-12) and moved.length_m == pytest.approx(plain.length_m)
+    for s in np.linspace(-10.0, plain.length_m + 10.0, 97):
+        x, y, h = plain.to_world(float(s), 0.0)
+        assert moved.to_world(float(s) - origin, 0.0) == pytest.approx((x, y, h), abs=1e-9)
+        for d in (-3.5, 3.5):  # a lane beside the line is where it was, at the same offset
+            p = moved.to_lane(*plain.to_world(float(s), d)[:2])
+            assert p.d_m == pytest.approx(d, abs=1e-9)
+            # stations along it: exact but in the split segment, where the normals blend
+            # to the new vertex's instead of the next one's (by at most d tan(0.025 rad))
+            split = abs(float(s) - origin) < CHORD_M
+            assert p.s_m == pytest.approx(float(s) - origin, abs=abs(d) * math.tan(0.025) if split else 1e-9)

@@ -191,3 +191,20 @@ def test_the_scenario_names_the_merge_by_lane(tmp_path):
     assert named == read_road(NET)
     with pytest.raises(InputError, match=r"road.main_lane E1_0 is not on the edge of road.ramp_lane E0_0"):
         road_for(load_scenario(scenario(tmp_path, NET, 'ramp_lane = "E0_0"\nmain_lane = "E1_0"')))
+
+
+def test_station_0_is_where_the_ramp_starts_to_run_beside_the_main_lane():
+    """The loop net: the loop and the junction lane after it come before station 0, counted
+    back along their length; so does the main road upstream (docs/nets.md)."""
+    import sumolib
+
+    net_file = ROOT / "sumo_net" / "nets" / "loop" / "loop.net.xml"
+    road = read_road(net_file)
+    approach, beside = [p for p in road.ramp.pieces if not p.beside], [p for p in road.ramp.pieces if p.beside]
+    assert [p.lane_id for p in approach] == ["ramp_in_0", ":J1_0_0"] and beside[0].lane_id == "merge_0"
+    assert beside[0].start_x_m == pytest.approx(0.0, abs=1e-9) and approach[-1].end_x_m == beside[0].start_x_m
+    assert road.ramp.start_x_m == pytest.approx(-sum(p.length_m for p in approach), abs=1e-9)
+    assert road.main.start_x_m < 0.0 < road.ramp_length_m < road.main_length_m
+    x0, y0 = sumolib.net.readNet(str(net_file)).getLane("merge_0").getShape()[0]
+    assert road.to_world(0.0, road.ramp_lane_y_m, 0.0)[:2] == pytest.approx((x0, y0), abs=1e-9)
+    assert road.av_start_x_m(20.0) == pytest.approx(20.0, abs=1e-9)
