@@ -633,7 +633,10 @@ def _check_traffic_experiment(sc: Scenario) -> None:
     perfect = SensingConfig()
     for f in dataclasses.fields(SensingConfig):
         if getattr(sc.sensing, f.name) != getattr(perfect, f.name):
-            raise InputError(f"sensing.{f.name}: is for experiment = 'paper' (one AV); a fleet senses perfectly")
+            value = getattr(sc.sensing, f.name)
+            raise InputError(
+                f"sensing.{f.name}: {value!r} is for experiment = 'paper' (one AV); a fleet senses perfectly"
+            )
     b = sc.measure.bin_s
     for key, value in (("run.warmup_s", sc.run.warmup_s), ("run.measure_s", sc.run.measure_s)):
         if abs(value / b - round(value / b)) > 1e-9:

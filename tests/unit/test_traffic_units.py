@@ -72,6 +72,8 @@ def test_traffic_input_errors_name_the_key(traffic: Scenario, override: str, fra
         ("sumo.additional_files=['nothere.add.xml']", "sumo.additional_files[0]:"),
         ("tracking.mode='stanley'", "tracking.mode: 'stanley' is for experiment = 'paper'"),
         ("disturbance.kind='dropout'", "disturbance.kind: 'dropout' is for experiment = 'paper'"),
+        ("sensing.latency_s=0.2", "sensing.latency_s: 0.2 is for experiment = 'paper'"),
+        ("sensing.range_m=50.0", "sensing.range_m: 50.0 is for experiment = 'paper'"),
     ],
 )
 def test_bad_traffic_config_is_one_line_naming_the_field(root: Path, override: str, fragment: str) -> None:
