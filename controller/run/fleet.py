@@ -1,8 +1,10 @@
 """The traffic experiment: a fleet of controlled AVs in real flows, measured by SUMO (docs/traffic.md).
 
 SUMO inserts every vehicle from the flows of :mod:`controller.sumo.traffic_demand`; each AV
-(``av.0``, ``av.1``, ...) is taken over after the step that inserted it and gets its own
-method instance and :class:`~controller.run.contacts.ContactJudge`. Every step, for every AV
+(``av.0``, ``av.1``, ...) is taken over after the step that inserted it, or, where the ramp
+begins with an approach that is not beside the main lane (a loop, a slip road: docs/nets.md),
+once SUMO has driven it onto the ramp lane beside the main lane; it gets its own method
+instance and :class:`~controller.run.contacts.ContactJudge`. Every step, for every AV
 in insertion order: its :class:`~controller.domain.state.Snapshot` (``fv``/``rv`` None, every
 vehicle in its sensing range as a neighbour, the other AVs included), one row of
 ``steps.parquet`` (:func:`controller.run.loop.step_row` and ``av_id``), its method's command;
@@ -73,6 +75,7 @@ class FleetAV:
     sumo_collisions: list[SumoCollision] = field(default_factory=list)
     end_reason: str = "run_end"  # "road_end": handed back to SUMO at the road end; "left": gone from the net
     end_s: float = math.nan
+    at_insertion: bool = True  # taken over in the step SUMO inserted it (else after its approach)
 
 
 @dataclass
@@ -80,10 +83,27 @@ class FleetRecording:
     log: RunLog = field(default_factory=RunLog)
     avs: dict[str, FleetAV] = field(default_factory=dict)  # in insertion order
     active: list[str] = field(default_factory=list)
+    approaching: list[str] = field(default_factory=list)  # inserted AVs SUMO drives along the ramp's approach
     # time, AVs acting, of which waiting (standing in the ramp lane), controller ns, SUMO ns
     timing_rows: list[tuple[float, int, int, int, int]] = field(default_factory=list)
 
-    def adopt(self, sim: Sim, sc: Scenario, spec: RunSpec, vid: str) -> None:
+    def take_over(self, sim: Sim, sc: Scenario, spec: RunSpec, departed: list[str]) -> None:
+        """Adopt the AVs just inserted and those that have reached the ramp lane beside the main
+        lane (an AV is controlled there, in lane coordinates, never along an approach)."""
+        self.approaching += [vid for vid in departed if vid.startswith(AV_PREFIX)]
+        if not self.approaching:
+            return
+        present = sim.present()
+        for vid in list(self.approaching):
+            if vid not in present:  # gone before it reached the ramp lane
+                self.approaching.remove(vid)
+                continue
+            piece = sim.road.piece(sim.lane_id(vid))
+            if piece is not None and piece.beside and not piece.internal:
+                self.approaching.remove(vid)
+                self.adopt(sim, sc, spec, vid, at_insertion=vid in departed)
+
+    def adopt(self, sim: Sim, sc: Scenario, spec: RunSpec, vid: str, *, at_insertion: bool = True) -> None:
         method = make_method(spec.method, sc, sim.road)
         sim.take_control(vid, sumo_drives=method.sumo_drives)
         sim.subscribe_around(vid)
@@ -95,7 +115,7 @@ class FleetRecording:
             length_m=sc.vehicle.length_m, width_m=sc.vehicle.width_m, cut_in_window_s=sc.safety.cut_in_window_s
         )
         speed = math.nan if method.sumo_drives else state.state.speed_mps
-        self.avs[vid] = FleetAV(vid, method, judge, sim.time_s, speed)
+        self.avs[vid] = FleetAV(vid, method, judge, sim.time_s, speed, at_insertion=at_insertion)
         self.active.append(vid)
 
     def finish(self, av: FleetAV, reason: str, time_s: float) -> None:
@@ -109,9 +129,7 @@ def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> No
     road_end = sim.road.main_length_m - 0.5
     dt = sc.run.step_s
     while True:
-        for vid in sim.departed():
-            if vid.startswith(AV_PREFIX):
-                rec.adopt(sim, sc, spec, vid)
+        rec.take_over(sim, sc, spec, sim.departed())
         last = sim.time_s >= t_end - 1e-9
         moved, acting, waiting, ctrl_ns = [], 0, 0, 0
         for vid in list(rec.active):
@@ -121,7 +139,7 @@ def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> No
                 rec.finish(av, "left", sim.time_s)
                 continue
             hits, new_contacts = av.judge.update(snap.t_rel_s, snap.av, snap.neighbours)
-            if snap.t_rel_s == 0.0:  # SUMO inserted the AV overlapping a vehicle: nobody drove into anyone
+            if snap.t_rel_s == 0.0 and av.at_insertion:  # SUMO inserted it overlapping a vehicle: nobody drove
                 new_contacts = [Contact(c.t_rel_s, c.other, AT_INSERTION) for c in new_contacts]
             av.contacts.extend(new_contacts)
             rec.log.append({"av_id": vid, **step_row(snap, av.method, av.cmd_speed, hits)})

@@ -601,6 +601,10 @@ class Sim:
         self.k.vehicle.setSpeedMode(vid, 31)
         self.k.vehicle.setLaneChangeMode(vid, 1621)
 
+    def lane_id(self, vid: str) -> str:
+        """The SUMO lane ``vid`` is on now."""
+        return str(self.k.vehicle.getLaneID(vid))
+
     def departed(self) -> list[str]:
         """Vehicles SUMO inserted during the last step."""
         return list(self.k.simulation.getDepartedIDList())

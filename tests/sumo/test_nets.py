@@ -16,6 +16,7 @@ import sumolib
 
 from controller.cli import main
 from controller.sumo.netgen import build_net, shipped_net_dirs
+from controller.sumo.road import read_road
 from controller.sumo.tools import sumo_binary
 
 NETS = ("lane_drop", "accel_lane", "loop", "osm")
@@ -108,3 +109,43 @@ def test_the_rv_on_the_loops_approach_is_seen_along_the_ramp(root, tmp_path, cap
     capsys.readouterr()
     assert main(["run", str(loop), "--set", "av.rv_gap_m=60", "--out", str(tmp_path / "rv60")]) == 2
     assert "inside junction lane :J1_0_0" in capsys.readouterr().err
+
+
+def test_a_fleet_on_the_loop_net_is_taken_over_beside_the_main_lane(root, tmp_path):
+    """The traffic experiment on a net whose ramp begins with a loop: SUMO drives each AV along
+    the loop and the junction, the method from the acceleration lane on (never along the
+    approach, which lane coordinates beside the main lane do not describe)."""
+    out = tmp_path / "fleet"
+    road = read_road(root / "sumo_net" / "nets" / "loop" / "loop.net.xml")
+    settings = [
+        'road.net_file="../sumo_net/nets/loop/loop.net.xml"',
+        f"road.ramp_length_m={road.ramp_length_m!r}",  # traffic.toml states its own net's
+        f"road.main_length_m={road.main_length_m!r}",
+        "measure.merge_loop_x_m=330.0",  # the loop net's ramp ends at 321 m, its road at 527 m
+        "measure.downstream_loop_x_m=500.0",
+        "measure.fcd_period_s=0.0",
+        "run.warmup_s=60.0",
+        "run.measure_s=120.0",
+    ]
+    sets = [a for s in settings for a in ("--set", s)]
+    assert main(["run", str(root / "scenarios" / "traffic.toml"), "--seed", "0", "--out", str(out), *sets]) == 0
+    avs = pd.read_parquet(out / "avs.parquet").set_index("av_id")
+    steps = pd.read_parquet(out / "steps.parquet")
+    assert len(avs) >= 3 and avs["merged"].all() and (avs["end_reason"] == "road_end").all()
+    assert (avs["collisions"] == 0).all() and len(pd.read_parquet(out / "contacts.parquet")) == 0
+    first = steps.groupby("av_id").head(1).set_index("av_id")
+    assert (first["av_lane"] == 0).all() and first["av_x_m"].between(0.0, 5.0).all()  # on merge_0, just past 0
+    assert set(steps["av_lane"]) == {0, 1}  # the ramp lane, then the main lane: never off the merge's lanes
+    trips = {t.get("id"): t for t in ET.parse(out / "tripinfo.xml").getroot() if t.get("id") in avs.index}
+    assert set(trips) == set(avs.index)  # every AV handed back at the road end arrives
+    for vid, t in trips.items():  # inserted on the loop, taken over later
+        assert float(t.get("depart")) < avs.loc[vid, "control_start_s"] - 5.0
+    # SUMO reports each AV's commanded speed (handed to it on this net) at every controlled step
+    fcd = {
+        (v.get("id"), round(float(ts.get("time")) + 0.1, 6)): float(v.get("speed"))
+        for ts in ET.parse(out / "fcd.xml").getroot()
+        for v in ts
+        if v.get("id") in avs.index
+    }
+    pairs = [(fcd[k], s) for k, s in zip(zip(steps["av_id"], steps["time_s"]), steps["av_speed_mps"]) if k in fcd]
+    assert len(pairs) >= len(steps) - len(avs) and max(abs(a - b) for a, b in pairs) <= 1e-4
