@@ -9,12 +9,12 @@ sweep lacks what it needs; :func:`write_figures` then records why instead of fai
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from analysis.figure_spec import FigureSpec
 from analysis.figures_baselines import fig4_trajectories_curvature, fig5_curvature_ranks
 from analysis.figures_fleet import (
     fig_traffic_conflicts,
@@ -37,63 +37,25 @@ from analysis.report import FigureNote
 from analysis.style import ALL_FORMATS, FORMATS, save, styled
 from controller.files import staged_dir
 
-
-@dataclass(frozen=True)
-class FigureSpec:
-    name: str  # file stem in figures/
-    title: str
-    draw: Callable[[SweepData], Figure]
-    experiment: str = "paper"  # the sweeps it is drawn for (SweepData.experiment)
-
-
-FIGURES = (
-    FigureSpec("fig2_trajectory", "Fig. 2: trajectory on the road with the candidate curves", fig2_trajectory),
-    FigureSpec("fig3_loss_landscapes", "Fig. 3: loss landscapes U_yx, U_xt, U_risk, U_total", fig3_loss_landscapes),
-    FigureSpec(
-        "fig4_trajectories_curvature",
-        "Fig. 4: the five lane-change trajectories and their curvature",
-        fig4_trajectories_curvature,
-    ),
-    FigureSpec(
-        "fig5_curvature_ranks",
-        "Fig. 5: curvature and jerk ranks of the trajectory methods over many start states",
-        fig5_curvature_ranks,
-    ),
-    FigureSpec("fig6_decision_time", "Fig. 6: lane-change decision time over the sweep", fig6_decision_times),
-    FigureSpec("fig7_ttc_from_start", "Fig. 7: TTC to the FV from the AV's start, mean and std", fig7_ttc_from_start),
-    FigureSpec(
-        "fig8_ttc_from_lane_change",
-        "Fig. 8: TTC to the FV around the lane-change start, mean and std",
-        fig8_ttc_from_lane_change,
-    ),
-    FigureSpec("fig9_mean_speed", "Fig. 9: mean AV speed per method", fig9_mean_speed),
-    FigureSpec("fig10_time_space", "Time-space diagram of one run per method (not in the paper)", fig10_time_space),
-    FigureSpec(
-        "fig11_traffic_behind",
-        "Delay and braking of the vehicles behind the AV (not in the paper)",
-        fig11_traffic_behind,
-    ),
-    FigureSpec(
-        "fig12_distributions",
-        "Distributions per method: mean speed, decision time, lane-change start and duration, PET (not in the paper)",
-        fig12_distributions,
-    ),
-    FigureSpec(
-        "fig13_tracking",
-        "Tracking the plan: lateral error and steering rate per tracking mode (not in the paper)",
-        fig13_tracking,
-    ),
-    FigureSpec("traffic_delay", "Delay of main-lane and ramp vehicles against main flow", fig_traffic_delay, "traffic"),
-    FigureSpec("traffic_throughput", "Throughput against main flow and inflow", fig_traffic_throughput, "traffic"),
-    FigureSpec(
-        "traffic_speed_field",
-        "Time-space speed field of the merge area, one run per group",
-        fig_traffic_speed_field,
-        "traffic",
-    ),
-    FigureSpec(
-        "traffic_conflicts", "Conflicts (TTC) and collisions against main flow", fig_traffic_conflicts, "traffic"
-    ),
+# the order ``rampctl figures`` draws them in and the report lists them in; each function's
+# ``@figure`` gives its file stem and title
+FIGURES: tuple[FigureSpec, ...] = (
+    fig2_trajectory,
+    fig3_loss_landscapes,
+    fig4_trajectories_curvature,
+    fig5_curvature_ranks,
+    fig6_decision_times,
+    fig7_ttc_from_start,
+    fig8_ttc_from_lane_change,
+    fig9_mean_speed,
+    fig10_time_space,
+    fig11_traffic_behind,
+    fig12_distributions,
+    fig13_tracking,
+    fig_traffic_delay,
+    fig_traffic_throughput,
+    fig_traffic_speed_field,
+    fig_traffic_conflicts,
 )
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from analysis.figure_spec import figure
 from analysis.load import MissingData, SweepData
 from analysis.metrics import rank_distribution, state_ranks
 from analysis.style import box_and_points, trajectory_color, trajectory_label
@@ -27,6 +28,7 @@ def _require(data: SweepData, what: str) -> pd.DataFrame:
     return table
 
 
+@figure("fig4_trajectories_curvature", "Fig. 4: the five lane-change trajectories and their curvature")
 def fig4_trajectories_curvature(data: SweepData) -> Figure:
     """Left: y(x) of each method; right: signed curvature along x."""
     samples = _require(data, "samples")
@@ -65,6 +67,7 @@ RANK_PANELS = (
 RANK_COLORS = ("#1a9850", "#91cf60", "#d9ef8b", "#fc8d59", "#d73027", "#7f0000")  # rank 1 (best) ..
 
 
+@figure("fig5_curvature_ranks", "Fig. 5: curvature and jerk ranks of the trajectory methods over many start states")
 def fig5_curvature_ranks(data: SweepData) -> Figure:
     """Over the start states of ``rampctl trajectories``: each measure relative to the
     quintic of the same state (top), and how often each method took each rank (bottom),

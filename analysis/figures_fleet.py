@@ -12,6 +12,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
+from analysis.figure_spec import figure
 from analysis.load import MissingData, SweepData
 from analysis.style import PAPER_COLOR, method_color
 from analysis.traffic_study import (
@@ -98,6 +99,7 @@ def _flow_panels(
     return fig, axes
 
 
+@figure("traffic_delay", "Delay of main-lane and ramp vehicles against main flow", experiment="traffic")
 def fig_traffic_delay(data: SweepData) -> Figure:
     delay = "delay: mean time loss per vehicle [s]"
     fig, _ = _flow_panels(
@@ -111,6 +113,7 @@ def fig_traffic_delay(data: SweepData) -> Figure:
     return fig
 
 
+@figure("traffic_throughput", "Throughput against main flow and inflow", experiment="traffic")
 def fig_traffic_throughput(data: SweepData) -> Figure:
     fig, axes = _flow_panels(
         data,
@@ -133,6 +136,7 @@ def fig_traffic_throughput(data: SweepData) -> Figure:
     return fig
 
 
+@figure("traffic_conflicts", "Conflicts (TTC) and collisions against main flow", experiment="traffic")
 def fig_traffic_conflicts(data: SweepData) -> Figure:
     runs = traffic_runs(data)
     per_h = 3600.0 / float(runs["measure_s"].iloc[0])
@@ -151,6 +155,7 @@ def fig_traffic_conflicts(data: SweepData) -> Figure:
     return fig
 
 
+@figure("traffic_speed_field", "Time-space speed field of the merge area, one run per group", experiment="traffic")
 def fig_traffic_speed_field(data: SweepData) -> Figure:
     runs = representative_runs(data)
     table = traffic_runs(data).set_index("run_id")

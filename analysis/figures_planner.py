@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
+from analysis.figure_spec import figure
 from analysis.load import MissingData, SweepData, representative_run
 from analysis.style import LANE_COLORS, VEHICLE_COLORS
 from controller.domain.road import RoadGeometry
@@ -58,6 +59,7 @@ def _example_run(data: SweepData) -> str:
     raise MissingData("no complete proposed run")
 
 
+@figure("fig2_trajectory", "Fig. 2: trajectory on the road with the candidate curves")
 def fig2_trajectory(data: SweepData) -> Figure:
     """The AV's lane change on the road, its first plan's candidate curves, AV/FV/RV markers."""
     run_id = _example_run(data)
@@ -217,6 +219,7 @@ def _u_yx_curve(ax: Axes, cands: pd.DataFrame, weights: dict[str, float], chosen
     ax.legend(fontsize=6, loc="upper center", ncol=2)
 
 
+@figure("fig3_loss_landscapes", "Fig. 3: loss landscapes U_yx, U_xt, U_risk, U_total")
 def fig3_loss_landscapes(data: SweepData) -> Figure:
     """U_yx over x_e, and U_xt, U_risk, U_total of every candidate of the first plan over (x_e, T)."""
     run_id = representative_run(data, "proposed", needs=(rundir.CANDIDATES,))

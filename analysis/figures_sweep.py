@@ -10,6 +10,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from analysis.figure_spec import figure
 from analysis.load import MissingData, SweepData
 from analysis.metrics import (
     BIMODAL_BC,
@@ -40,6 +41,7 @@ def _seed_offsets(runs: pd.DataFrame) -> pd.Series:
     return ((rank - 0.5) / n - 0.5) * 0.6 * spacing
 
 
+@figure("fig6_decision_time", "Fig. 6: lane-change decision time over the sweep")
 def fig6_decision_times(data: SweepData) -> Figure:
     """Histogram of the proposed method's decision times, and decision time against the
     initial distance, against the paper's mean and range."""
@@ -146,18 +148,21 @@ def _ttc_figure(data: SweepData, align: Literal["start", "lane_change"]) -> Figu
     return fig
 
 
+@figure("fig7_ttc_from_start", "Fig. 7: TTC to the FV from the AV's start, mean and std")
 def fig7_ttc_from_start(data: SweepData) -> Figure:
     fig = _ttc_figure(data, "start")
     fig.suptitle("Fig. 7: 2-D TTC to the FV over time, mean and std across runs (inf counted as the cap)")
     return fig
 
 
+@figure("fig8_ttc_from_lane_change", "Fig. 8: TTC to the FV around the lane-change start, mean and std")
 def fig8_ttc_from_lane_change(data: SweepData) -> Figure:
     fig = _ttc_figure(data, "lane_change")
     fig.suptitle("Fig. 8: 2-D TTC to the FV around the lane-change start, mean and std across runs")
     return fig
 
 
+@figure("fig9_mean_speed", "Fig. 9: mean AV speed per method")
 def fig9_mean_speed(data: SweepData) -> Figure:
     """Each run's mean AV speed per method (box and points, the paper's mean and std
     beside), and against the initial distance."""
@@ -197,6 +202,10 @@ def fig9_mean_speed(data: SweepData) -> Figure:
     return fig
 
 
+@figure(
+    "fig12_distributions",
+    "Distributions per method: mean speed, decision time, lane-change start and duration, PET (not in the paper)",
+)
 def fig12_distributions(data: SweepData) -> Figure:
     """Per method and quantity, every run (points) and the density (violins) where the
     mean and std would hide two groups; "two groups" marks a bimodality coefficient above 5/9."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from analysis.figure_spec import figure
 from analysis.load import MissingData, SweepData
 from analysis.metrics import ok_runs
 
@@ -14,6 +15,7 @@ MODE_STYLE = {"perfect": ("#7f7f7f", "perfect (placed on the plan)"), "stanley":
 WINDOW_S = (-2.0, 8.0)
 
 
+@figure("fig13_tracking", "Tracking the plan: lateral error and steering rate per tracking mode (not in the paper)")
 def fig13_tracking(data: SweepData) -> Figure:
     """Per tracking mode, every proposed run's lateral error against its plan and its executed
     steering rate, aligned on the lane-change start, with the steering-rate limit."""

@@ -13,6 +13,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from analysis.figure_spec import figure
 from analysis.load import MissingData, SweepData, representative_run
 from analysis.metrics import ROAD_END_MARGIN_M
 from analysis.style import PAPER_COLOR, VEHICLE_COLORS, box_and_points, method_color, method_label
@@ -60,6 +61,7 @@ def draw_time_space(ax: Axes, ts: pd.DataFrame, norm: Normalize) -> LineCollecti
     return lc
 
 
+@figure("fig10_time_space", "Time-space diagram of one run per method (not in the paper)")
 def fig10_time_space(data: SweepData) -> Figure:
     runs = comparable_runs(data)
     fcd = data.fcd
@@ -94,6 +96,7 @@ def fig10_time_space(data: SweepData) -> Figure:
     return fig
 
 
+@figure("fig11_traffic_behind", "Delay and braking of the vehicles behind the AV (not in the paper)")
 def fig11_traffic_behind(data: SweepData) -> Figure:
     follow = followers(data.fcd, step_s=data.layout.step_s)
     per_run = follower_metrics(follow, data.tripinfo, data.ok_runs["run_id"]).merge(

@@ -9,8 +9,8 @@ inflow where no queue forms), and answers what a share of AVs does at the sweep'
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -32,20 +32,32 @@ from analysis.traffic_study import (
 )
 
 QUEUE_TOLERANCE = 0.10  # throughput within this of the inflow: no queue kept growing in the window
-# (column, header, digits, scale): the cell table
-COLUMNS = (
-    ("inflow_veh_per_h", "inflow [veh/h]", 0, 1.0),
-    ("throughput_veh_per_h", "throughput [veh/h]", 0, 1.0),
-    ("main_delay_s_per_veh", "main delay [s/veh]", 2, 1.0),
-    ("ramp_delay_s_per_veh", "ramp delay [s/veh]", 2, 1.0),
-    ("co2_g_per_km", "CO2 [g/km]", 1, 1.0),
-    ("ssm_conflicts", "SSM conflicts [1/h]", 1, math.nan),  # scale: per hour of the window
-    ("av_count", "AVs", 1, 1.0),
-    ("av_merged", "merged", 1, 1.0),
-    ("av_ramp_stops", "ramp stops", 1, 1.0),
-    ("av_on_ramp_at_end", "on the ramp at the end", 1, 1.0),
-    ("collisions", "AV collisions", 2, 1.0),
-    ("av_caused_collisions", "AV-caused", 2, 1.0),
+
+
+@dataclass(frozen=True)
+class TableColumn:
+    """A value column of a by-cell table: its mean ± 95 % CI over the cell's runs, times ``scale``."""
+
+    value: str  # the column of the runs' table
+    header: str
+    digits: int = 2
+    scale: float = 1.0  # e.g. 100 for a share in %
+    per_hour: bool = False  # a count in the measurement window, shown per hour of it instead of scaled
+
+
+COLUMNS = (  # the traffic report's cell table
+    TableColumn("inflow_veh_per_h", "inflow [veh/h]", 0),
+    TableColumn("throughput_veh_per_h", "throughput [veh/h]", 0),
+    TableColumn("main_delay_s_per_veh", "main delay [s/veh]"),
+    TableColumn("ramp_delay_s_per_veh", "ramp delay [s/veh]"),
+    TableColumn("co2_g_per_km", "CO2 [g/km]", 1),
+    TableColumn("ssm_conflicts", "SSM conflicts [1/h]", 1, per_hour=True),
+    TableColumn("av_count", "AVs", 1),
+    TableColumn("av_merged", "merged", 1),
+    TableColumn("av_ramp_stops", "ramp stops", 1),
+    TableColumn("av_on_ramp_at_end", "on the ramp at the end", 1),
+    TableColumn("collisions", "AV collisions"),
+    TableColumn("av_caused_collisions", "AV-caused"),
 )
 
 
@@ -92,16 +104,16 @@ def _runs_section(data: SweepData) -> list[str]:
 
 
 def _breakdown_rows(
-    cells: pd.DataFrame, keys: list[str], columns: tuple[tuple[str, str, int, float], ...], nan_scale: float = 1.0
+    cells: pd.DataFrame, keys: list[str], columns: Sequence[TableColumn], per_hour: float = 1.0
 ) -> list[list[str]]:
     """One table row per cell: its key values, then each column's mean ± CI times its scale
-    (``nan_scale`` for a NaN scale)."""
+    (``per_hour``, the windows per hour, for a ``per_hour`` column)."""
     rows = []
     for idx, row in cells.iterrows():
         out = [_value_text(n, k) for n, k in zip(keys, _key(idx))]
-        for col, _, digits, scale in columns:
-            s = nan_scale if math.isnan(scale) else scale
-            out.append(mean_ci_text(row[(col, "mean")] * s, row[(col, "ci95")] * s, digits))
+        for c in columns:
+            s = per_hour if c.per_hour else c.scale
+            out.append(mean_ci_text(row[(c.value, "mean")] * s, row[(c.value, "ci95")] * s, c.digits))
         rows.append(out)
     return rows
 
@@ -109,7 +121,7 @@ def _breakdown_rows(
 def _cell_rows(data: SweepData, cells: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     per_h = 3600.0 / float(traffic_runs(data)["measure_s"].iloc[0])
     keys = cell_keys(data)
-    header = [k if k != FLOW_AXIS else "main flow [veh/h]" for k in keys] + [h for _, h, _, _ in COLUMNS]
+    header = [k if k != FLOW_AXIS else "main flow [veh/h]" for k in keys] + [c.header for c in COLUMNS]
     return header, _breakdown_rows(cells, keys, COLUMNS, per_h)
 
 
@@ -233,13 +245,13 @@ def build_traffic_report(data: SweepData, figures: Sequence[FigureNote] = ()) ->
 
 # -- the paper experiment with sweep axes ---------------------------------------------------------
 PAPER_VALUES = (
-    ("merged", "merged [%]", 1, 100.0),
-    ("collisions", "collisions", 2, 1.0),
-    ("av_caused_collisions", "AV-caused", 2, 1.0),
-    ("decision_time_s", "decision [s]", 3, 1.0),
-    ("lane_change_duration_s", "lane change [s]", 3, 1.0),
-    ("mean_speed_mps", "mean speed [m/s]", 3, 1.0),
-    ("min_ttc_s", "min TTC [s]", 2, 1.0),
+    TableColumn("merged", "merged [%]", 1, scale=100.0),
+    TableColumn("collisions", "collisions"),
+    TableColumn("av_caused_collisions", "AV-caused"),
+    TableColumn("decision_time_s", "decision [s]", 3),
+    TableColumn("lane_change_duration_s", "lane change [s]", 3),
+    TableColumn("mean_speed_mps", "mean speed [m/s]", 3),
+    TableColumn("min_ttc_s", "min TTC [s]"),
 )
 
 
@@ -247,7 +259,7 @@ def paper_axes_section(data: SweepData) -> list[str]:
     """The paper sweep broken down by its extra axes (nothing when it has none)."""
     if not data.axes or data.ok_runs.empty:
         return []
-    cells = axis_breakdown(data, [v for v, *_ in PAPER_VALUES])
+    cells = axis_breakdown(data, [c.value for c in PAPER_VALUES])
     keys = cell_columns(data)
     rows = _breakdown_rows(cells, keys, PAPER_VALUES)
     lines = [
@@ -258,4 +270,4 @@ def paper_axes_section(data: SweepData) -> list[str]:
         "min TTC leaves out runs that were never on a collision course.",
         "",
     ]
-    return lines + _table([*keys, *(h for _, h, _, _ in PAPER_VALUES)], rows)
+    return lines + _table([*keys, *(c.header for c in PAPER_VALUES)], rows)

@@ -144,15 +144,20 @@ def _count(s: pd.Series) -> float:
     return float(len(s))
 
 
+def _share(group: str, label: str, column: str, agg: Callable[[pd.Series], float] = _share_pct) -> MethodMetric:
+    """A row in whole per cent: of the runs, or with :func:`_share_of_defined_pct` of those it applies to."""
+    return MethodMetric(group, label, "%", column, agg, 0)
+
+
 METHOD_METRICS = (
     MethodMetric("Merge", "complete runs", "", "run_id", _count, 0),
-    MethodMetric("Merge", "merged", "%", "merged", _share_pct, 0),
-    MethodMetric("Merge", "stopped on the ramp", "%", "stopped_on_ramp", _share_pct, 0),
+    _share("Merge", "merged", "merged"),
+    _share("Merge", "stopped on the ramp", "stopped_on_ramp"),
     MethodMetric("Merge", "merge position x, mean", "m", "merge_x_m", _mean, 1),
     MethodMetric("Merge", "merge position x, std", "m", "merge_x_m", _std, 1),
     MethodMetric("Merge", "lane-change start, mean", "s", "lane_change_start_s", _mean),
     MethodMetric("Merge", "lane-change duration, mean", "s", "lane_change_duration_s", _mean),
-    MethodMetric("Safety", "runs with a collision", "%", "collisions", _share_pct, 0),
+    _share("Safety", "runs with a collision", "collisions"),
     MethodMetric("Safety", "2-D TTC to the FV, smallest", "s", "min_ttc_fv_s", _min),
     MethodMetric("Safety", "2-D TTC to the FV, median of run minima", "s", "min_ttc_fv_s", _median),
     MethodMetric(
@@ -164,30 +169,21 @@ METHOD_METRICS = (
     MethodMetric("Safety", "... median of run minima", "s", "min_ttc_lane_change_s", _median),
     MethodMetric("Safety", "... to the main lane ahead, smallest", "s", "min_ttc_main_ahead_lane_change_s", _min),
     MethodMetric("Safety", "... to the main lane behind, smallest", "s", "min_ttc_main_behind_lane_change_s", _min),
-    MethodMetric(
-        "Safety",
-        f"lane changes with a TTC below {TTC_SAFE_S:g} s",
-        "%",
-        "ttc_lane_change_below_safe",
-        _share_of_defined_pct,
-        0,
+    _share(
+        "Safety", f"lane changes with a TTC below {TTC_SAFE_S:g} s", "ttc_lane_change_below_safe", _share_of_defined_pct
     ),
-    MethodMetric(
+    _share(
         "Safety",
         "lane changes never on a collision course (TTC inf throughout)",
-        "%",
         "ttc_lane_change_never",
         _share_of_defined_pct,
-        0,
     ),
     MethodMetric("Safety", "PET at the merge, smallest", "s", "pet_s", _min),
     MethodMetric("Safety", "PET at the merge, median", "s", "pet_s", _median),
     MethodMetric("Safety", "... to the main-lane leader, median", "s", "pet_lead_s", _median),
     MethodMetric("Safety", "... to the main-lane follower, median", "s", "pet_follow_s", _median),
-    MethodMetric(
-        "Safety", f"merges with a PET below {PET_WARN_S:g} s", "%", "pet_below_warn", _share_of_defined_pct, 0
-    ),
-    MethodMetric("Safety", "runs with an SSM conflict", "%", "ssm_conflicts", _share_pct, 0),
+    _share("Safety", f"merges with a PET below {PET_WARN_S:g} s", "pet_below_warn", _share_of_defined_pct),
+    _share("Safety", "runs with an SSM conflict", "ssm_conflicts"),
     MethodMetric("Safety", "SSM TTC, smallest", "s", "ssm_min_ttc_s", _min),
     MethodMetric("Safety", "SSM PET, smallest", "s", "ssm_min_pet_s", _min),
     MethodMetric("Safety", "SSM DRAC, largest", "m/s^2", "ssm_max_drac_mps2", _max),
@@ -196,13 +192,10 @@ METHOD_METRICS = (
     MethodMetric("Traffic behind the AV", "time lost per run, max", "s", "followers_time_lost_s", _max),
     MethodMetric("Traffic behind the AV", "SUMO timeLoss per arrived follower", "s", "follower_mean_timeloss_s", _mean),
     MethodMetric("Traffic behind the AV", "hardest follower braking", "m/s^2", "followers_min_accel_mps2", _min),
-    MethodMetric(
+    _share(
         "Traffic behind the AV",
         f"runs with a follower braking below {HARD_BRAKE_MPS2:g} m/s^2",
-        "%",
         "followers_hard_braking",
-        _share_pct,
-        0,
     ),
     MethodMetric("Comfort", "peak |jerk|, median", "m/s^3", "peak_jerk_mps3", _median, 1),
     MethodMetric("Comfort", "peak |jerk|, max", "m/s^3", "peak_jerk_mps3", _max, 1),

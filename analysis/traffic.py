@@ -20,6 +20,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from analysis.metrics import per_run
 from controller.domain.ids import AV_ID
 
 HARD_BRAKE_MPS2 = -3.0
@@ -76,27 +77,21 @@ def followers(fcd: pd.DataFrame, *, step_s: float, settle_s: float = SETTLE_S) -
 def follower_metrics(follow: pd.DataFrame, tripinfo: pd.DataFrame, run_ids: pd.Series) -> pd.DataFrame:
     """Per run: followers, their total and mean time lost, hardest braking, hard brakers,
     and SUMO's mean timeLoss over the followers whose trip ended within the run."""
-    base = pd.DataFrame({"run_id": run_ids.to_numpy()})
-    g = follow.groupby("run_id")
-    agg = pd.DataFrame(
-        {
-            "followers": g.size(),
-            "followers_time_lost_s": g["time_lost_s"].sum(),
-            "follower_mean_time_lost_s": g["time_lost_s"].mean(),
-            "followers_min_accel_mps2": g["min_accel_mps2"].min(),
-            "followers_hard_braking": g["min_accel_mps2"].apply(lambda a: int((a < HARD_BRAKE_MPS2).sum())),
-        }
+    out = per_run(
+        run_ids,
+        follow,
+        followers=("run_id", "size"),
+        followers_time_lost_s=("time_lost_s", "sum"),
+        follower_mean_time_lost_s=("time_lost_s", "mean"),
+        followers_min_accel_mps2=("min_accel_mps2", "min"),
+        followers_hard_braking=("min_accel_mps2", lambda a: int((a < HARD_BRAKE_MPS2).sum())),
     )
-    out = base.merge(agg, left_on="run_id", right_index=True, how="left")
     if not tripinfo.empty and not follow.empty:
         trips = tripinfo.merge(follow[["run_id", "vehicle_id"]], on=["run_id", "vehicle_id"])
-        tg = trips.groupby("run_id")
-        out = out.merge(
-            pd.DataFrame({"followers_arrived": tg.size(), "follower_mean_timeloss_s": tg["time_loss_s"].mean()}),
-            left_on="run_id",
-            right_index=True,
-            how="left",
+        arrived = per_run(
+            run_ids, trips, followers_arrived=("run_id", "size"), follower_mean_timeloss_s=("time_loss_s", "mean")
         )
+        out = out.merge(arrived, on="run_id", how="left")
     else:
         out = out.assign(followers_arrived=0, follower_mean_timeloss_s=math.nan)
     for c in ("followers", "followers_hard_braking", "followers_arrived"):

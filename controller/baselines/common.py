@@ -23,6 +23,7 @@ import numpy as np
 
 from controller.config import VehicleConfig
 from controller.domain.state import VehicleState
+from controller.fields import from_fields
 
 if TYPE_CHECKING:
     import casadi as ca
@@ -30,6 +31,10 @@ if TYPE_CHECKING:
 
 class TrajectoryError(RuntimeError):
     """A baseline could not produce a trajectory (solver failure, infeasible spec)."""
+
+
+# Not in VehicleConfig; a passenger car's road-wheel rate is ~0.3-0.6 rad/s.
+MAX_STEER_RATE_RADPS = 0.4
 
 
 @dataclass(frozen=True)
@@ -41,20 +46,11 @@ class VehicleLimits:
     max_decel_mps2: float  # positive number: the largest braking magnitude
     min_speed_mps: float
     max_speed_mps: float
-    # Not in VehicleConfig; a passenger car's road-wheel rate is ~0.3-0.6 rad/s.
-    max_steer_rate_radps: float = 0.4
+    max_steer_rate_radps: float = MAX_STEER_RATE_RADPS
 
     @classmethod
-    def from_vehicle_config(cls, cfg: VehicleConfig, *, max_steer_rate_radps: float | None = None) -> VehicleLimits:
-        rate = {} if max_steer_rate_radps is None else {"max_steer_rate_radps": max_steer_rate_radps}
-        return cls(
-            max_steer_rad=cfg.max_steer_rad,
-            max_accel_mps2=cfg.max_accel_mps2,
-            max_decel_mps2=cfg.max_decel_mps2,
-            min_speed_mps=cfg.min_speed_mps,
-            max_speed_mps=cfg.max_speed_mps,
-            **rate,
-        )
+    def from_vehicle_config(cls, cfg: VehicleConfig) -> VehicleLimits:
+        return from_fields(cls, cfg, max_steer_rate_radps=MAX_STEER_RATE_RADPS)
 
 
 @dataclass(frozen=True)

@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import math
 
-from controller.config import Scenario
 from controller.domain.bicycle import step as bicycle_step
-from controller.domain.road import RoadGeometry
 from controller.domain.state import Command, Phase, Snapshot, VehicleState, body_centre
 from controller.methods.base import Method
 
@@ -31,13 +29,6 @@ class APFMethod(Method):
     name = "apf"
     label = "APF"
     color = "#1f77b4"
-
-    def __init__(self, sc: Scenario, road: RoadGeometry) -> None:
-        super().__init__(sc, road)
-        self.state: VehicleState | None = None
-
-    def start(self, av: VehicleState) -> None:
-        self.state = av
 
     def forces(self, snap: Snapshot) -> tuple[float, float]:
         """(F_x, F_y) in m/s^2 at the AV's current state."""

@@ -39,9 +39,11 @@ class Method(ABC):
         self.decision_time_s: float | None = None
         self.events: list[Event] = []
         self.phase = Phase.RAMP
+        self.state: VehicleState | None = None  # the AV's state as the method last saw or commanded it
 
-    def start(self, av: VehicleState) -> None:  # noqa: B027 (optional hook: most methods need it)
+    def start(self, av: VehicleState) -> None:
         """Called once, after the AV is inserted with state ``av``."""
+        self.state = av
 
     @abstractmethod
     def act(self, snap: Snapshot) -> Command | None:

@@ -25,6 +25,7 @@ from controller.config import Scenario
 from controller.domain.bicycle import step as bicycle_step
 from controller.domain.state import Command, VehicleState
 from controller.domain.tracking import TrackerGains, track_step, tracking_error
+from controller.fields import from_fields
 
 # SUMO keeps the AV's angle in degrees; the round trip through them changes the heading in its
 # last bits (up to ~4e-16 rad measured, docs/sumo-notes.md). Within this, the measured heading is
@@ -70,19 +71,8 @@ class StepRecord:
 
 
 def gains_of(sc: Scenario) -> TrackerGains:
-    """The tracker's gains (``tracking.*``) and the vehicle's actuator limits (``vehicle.*``)."""
-    t, v = sc.tracking, sc.vehicle
-    return TrackerGains(
-        k_lat_1ps=t.k_lat_1ps,
-        k_heading=t.k_heading,
-        soft_speed_mps=t.soft_speed_mps,
-        k_position_1ps=t.k_position_1ps,
-        max_steer_rad=v.max_steer_rad,
-        max_steer_rate_radps=t.max_steer_rate_radps,
-        max_accel_mps2=v.max_accel_mps2,
-        max_decel_mps2=v.max_decel_mps2,
-        max_speed_mps=v.max_speed_mps,
-    )
+    """The tracker's gains (``tracking.*``) and the vehicle's actuator limits (``vehicle.*``), by name."""
+    return from_fields(TrackerGains, sc.tracking, sc.vehicle)
 
 
 class AvVehicle:
