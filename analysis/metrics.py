@@ -199,31 +199,31 @@ def comfort_metrics(steps: pd.DataFrame, *, step_s: float, road_end_x_m: float =
 
 
 # -- per-run aggregates ---------------------------------------------------------------------
-def per_run(run_ids: pd.Series, table: pd.DataFrame, **columns: tuple[str, Any]) -> pd.DataFrame:
-    """One row per run of ``run_ids``, in their order: ``run_id``, then each named aggregation
-    (``name=(column, function)``, as pandas' ``agg``) of ``table``'s rows of that run; NaN for
-    a run with no rows."""
+def per_run(run_ids: pd.Series, table: pd.DataFrame, columns: dict[str, tuple[str, Any]]) -> pd.DataFrame:
+    """One row per run of ``run_ids``, in their order: ``run_id``, then for each ``name:
+    (column, function)`` of ``columns`` that aggregation (as pandas' named ``agg``) of
+    ``table``'s rows of the run; NaN for a run with no rows."""
     base = pd.DataFrame({"run_id": run_ids.to_numpy()})
     return base.merge(table.groupby("run_id").agg(**columns), left_on="run_id", right_index=True, how="left")
 
 
 # -- per-run surrogate safety from SUMO's SSM device ---------------------------------------
+SSM_PER_RUN = {  # ssm_metrics' column: (column of the SSM table, aggregation over the run's encounters)
+    "ssm_conflicts": ("run_id", "size"),
+    "ssm_min_ttc_s": ("min_ttc_s", "min"),
+    "ssm_min_pet_s": ("pet_s", "min"),
+    "ssm_max_drac_mps2": ("max_drac_mps2", "max"),
+}
+
+
 def ssm_metrics(ssm: pd.DataFrame, run_ids: pd.Series) -> pd.DataFrame:
     """Per run: conflicts, smallest TTC, smallest PET, largest DRAC that SUMO's SSM device
     logged for the AV. SUMO measures TTC only between vehicles on the same lane, so these
     miss the merge itself (the project's TTC covers it)."""
-    if ssm.empty:
-        return pd.DataFrame({"run_id": run_ids.to_numpy()}).assign(
-            ssm_conflicts=0, ssm_min_ttc_s=math.nan, ssm_min_pet_s=math.nan, ssm_max_drac_mps2=math.nan
-        )
-    out = per_run(
-        run_ids,
-        ssm,
-        ssm_conflicts=("run_id", "size"),
-        ssm_min_ttc_s=("min_ttc_s", "min"),
-        ssm_min_pet_s=("pet_s", "min"),
-        ssm_max_drac_mps2=("max_drac_mps2", "max"),
-    )
+    if ssm.empty:  # no table to group: no conflict in any run
+        out = pd.DataFrame({"run_id": run_ids.to_numpy()}).assign(**dict.fromkeys(SSM_PER_RUN, math.nan))
+    else:
+        out = per_run(run_ids, ssm, SSM_PER_RUN)
     out["ssm_conflicts"] = out["ssm_conflicts"].fillna(0).astype(int)
     return out
 

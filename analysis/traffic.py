@@ -74,23 +74,23 @@ def followers(fcd: pd.DataFrame, *, step_s: float, settle_s: float = SETTLE_S) -
     return out[FOLLOWER_COLUMNS]
 
 
+FOLLOWERS_PER_RUN = {  # follower_metrics' column: (column of followers(), aggregation over the run's followers)
+    "followers": ("run_id", "size"),
+    "followers_time_lost_s": ("time_lost_s", "sum"),
+    "follower_mean_time_lost_s": ("time_lost_s", "mean"),
+    "followers_min_accel_mps2": ("min_accel_mps2", "min"),
+    "followers_hard_braking": ("min_accel_mps2", lambda a: int((a < HARD_BRAKE_MPS2).sum())),
+}
+ARRIVED_PER_RUN = {"followers_arrived": ("run_id", "size"), "follower_mean_timeloss_s": ("time_loss_s", "mean")}
+
+
 def follower_metrics(follow: pd.DataFrame, tripinfo: pd.DataFrame, run_ids: pd.Series) -> pd.DataFrame:
     """Per run: followers, their total and mean time lost, hardest braking, hard brakers,
     and SUMO's mean timeLoss over the followers whose trip ended within the run."""
-    out = per_run(
-        run_ids,
-        follow,
-        followers=("run_id", "size"),
-        followers_time_lost_s=("time_lost_s", "sum"),
-        follower_mean_time_lost_s=("time_lost_s", "mean"),
-        followers_min_accel_mps2=("min_accel_mps2", "min"),
-        followers_hard_braking=("min_accel_mps2", lambda a: int((a < HARD_BRAKE_MPS2).sum())),
-    )
+    out = per_run(run_ids, follow, FOLLOWERS_PER_RUN)
     if not tripinfo.empty and not follow.empty:
         trips = tripinfo.merge(follow[["run_id", "vehicle_id"]], on=["run_id", "vehicle_id"])
-        arrived = per_run(
-            run_ids, trips, followers_arrived=("run_id", "size"), follower_mean_timeloss_s=("time_loss_s", "mean")
-        )
+        arrived = per_run(run_ids, trips, ARRIVED_PER_RUN)
         out = out.merge(arrived, on="run_id", how="left")
     else:
         out = out.assign(followers_arrived=0, follower_mean_timeloss_s=math.nan)

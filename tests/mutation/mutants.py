@@ -292,8 +292,8 @@ MUTANTS = (
     Mutant(
         "av-caused-misses-sumo",
         "controller/run/summary.py",
-        "av_caused = {c.other for c in contacts if c.av_at_fault} | {\n"
-        "        c.victim for c in sumo_collisions if c.collider == AV_ID\n    }",
+        "av_caused = {c.other for c in contacts if c.av_at_fault} | "
+        "{c.victim for c in sumo_collisions if c.collider == vid}",
         "av_caused = {c.other for c in contacts if c.av_at_fault}",
         "a collision SUMO blames on the AV not counted as caused by it",
         SUMMARY_UNIT,
