@@ -15,9 +15,14 @@ from typing import Any
 from analysis.style import ALL_FORMATS
 from controller.errors import InputError
 from controller.outputs import claim, claim_file, files_only
+from controller.subcommand import add_command
 
 
 def _cmd_figures(a: argparse.Namespace) -> int:
+    """Draw SWEEP_DIR/figures/*.png and *.svg from the recorded runs (no simulation) and write
+    SWEEP_DIR/report.md and report.json: the paper's headline numbers next to the measured ones,
+    then what the paper does not report. Figures whose data is missing are skipped with a note.
+    Exit 2: SWEEP_DIR is not a sweep."""
     from analysis.figures import FIGURES, is_figure_file, write_figures
     from analysis.load import load_sweep
     from analysis.report import REPORT_FILES, is_report, write_report
@@ -59,14 +64,7 @@ def _run_notebooks(sweep_dir: Path, experiment: str) -> int:
 
 def register_cli(sub: Any, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:
     """``scenario_args`` is unused: the sweep's manifest holds its scenario."""
-    p = sub.add_parser(
-        "figures",
-        help="draw a sweep's figures (paper Figs 2-9) and write report.md",
-        description="Draw SWEEP_DIR/figures/*.png and *.svg from the recorded runs (no simulation) "
-        "and write SWEEP_DIR/report.md and report.json: the paper's headline numbers "
-        "next to the measured ones, then what the paper does not report. Figures whose "
-        "data is missing are skipped with a note. Exit 2: SWEEP_DIR is not a sweep.",
-    )
+    p = add_command(sub, "figures", _cmd_figures, help="draw a sweep's figures (paper Figs 2-9) and write report.md")
     p.add_argument("sweep_dir", metavar="SWEEP_DIR", help="output directory of rampctl sweep (has runs.parquet)")
     p.add_argument(
         "--trajectories",
@@ -97,4 +95,3 @@ def register_cli(sub: Any, scenario_args: Callable[[argparse.ArgumentParser], No
         action="store_true",
         help="also execute analysis/notebooks/*.ipynb on SWEEP_DIR into SWEEP_DIR/notebooks/",
     )
-    p.set_defaults(func=_cmd_figures)

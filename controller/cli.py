@@ -17,6 +17,7 @@ from controller.errors import InputError, SimulationError, Terminated
 from controller.files import jsonable
 from controller.methods.registry import method_names
 from controller.outputs import RUN, claim
+from controller.subcommand import add_command
 
 
 class _Parser(argparse.ArgumentParser):
@@ -92,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"rampctl {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    r = sub.add_parser("run", help="run one scenario in SUMO and write a run directory")
+    r = add_command(sub, "run", _cmd_run, help="run one scenario in SUMO and write a run directory")
     _scenario_args(r)
     r.add_argument("--distance", type=float, default=0.0, help="initial x_FV - x_AV in m (positive: FV ahead)")
     r.add_argument("--seed", type=int, default=None, help="SUMO seed (default: run.seed)")
@@ -104,11 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace an earlier run directory at --out (nothing else)")
     r.add_argument("--gui", action="store_true", help="live view in sumo-gui")
     r.add_argument("--delay", type=float, default=0.0, help="sumo-gui delay per step in ms")
-    r.set_defaults(func=_cmd_run)
 
-    n = sub.add_parser("net", help="regenerate sumo_net/ramp.net.xml with netconvert")
+    n = add_command(sub, "net", _cmd_net, help="regenerate sumo_net/ramp.net.xml with netconvert")
     n.add_argument("--net-dir", default=str(Path(__file__).resolve().parents[1] / "sumo_net"))
-    n.set_defaults(func=_cmd_net)
 
     for register in _extensions():
         register(sub, _scenario_args)

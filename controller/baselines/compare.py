@@ -39,6 +39,7 @@ from controller.baselines.start_states import (
 from controller.errors import InputError
 from controller.files import staged_dir
 from controller.outputs import claim, files_only
+from controller.subcommand import add_command
 
 if TYPE_CHECKING:
     from controller.config import Scenario
@@ -312,7 +313,9 @@ def run_trajectories_command(
 
 def register_cli(sub: Any, scenario_args: Callable[[Any], None]) -> None:
     """``rampctl trajectories`` (picked up by :mod:`controller.cli`)."""
-    p = sub.add_parser("trajectories", help="compare quintic, Bezier, B-spline, MPC and NMPC lane changes")
+    p = add_command(
+        sub, "trajectories", _cmd_trajectories, help="compare quintic, Bezier, B-spline, MPC and NMPC lane changes"
+    )
     scenario_args(p)
     p.add_argument("--out", default=None, help="output directory (default: runs/<scenario>_trajectories)")
     p.add_argument(
@@ -330,7 +333,6 @@ def register_cli(sub: Any, scenario_args: Callable[[Any], None]) -> None:
         help=f"with --sweep: at most N start states, spread over the runs (0: all; default {DEFAULT_MAX_STATES})",
     )
     p.add_argument("--force", action="store_true", help="replace an earlier trajectories output at --out")
-    p.set_defaults(func=_cmd_trajectories)
 
 
 def _count(text: str) -> int:

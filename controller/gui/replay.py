@@ -31,6 +31,7 @@ from controller.files import staged_dir, write_json_atomic
 from controller.gui.overlay import GuiOverlay, Shot, format_label
 from controller.outputs import REPLAY, claim
 from controller.run.spec import RunSpec
+from controller.subcommand import add_command
 from controller.sumo.display import require_display
 from controller.sumo.road import road_for
 from controller.sumo.sim import gui_backend
@@ -276,6 +277,12 @@ def _shot(a: argparse.Namespace, step_s: float, last_t_rel_s: float) -> Shot | N
 
 
 def _cmd_replay(a: argparse.Namespace) -> int:
+    """Rerun a run directory of `rampctl run` in sumo-gui with the controller driving (same
+    scenario, seed, distance and method), the view following the AV, its candidate paths and
+    chosen trajectory drawn, and the phase and C_AV shown; then check that the AV's path equals
+    the recorded steps.parquet. --fcd plays the recorded fcd.xml without the controller. Needs a
+    display: headless, use `xvfb-run -a rampctl replay ...`. Exit 0 (a mismatch is a warning),
+    1 SUMO failed, 2 bad input or no display."""
     run_dir = Path(a.run_dir)
     gui_backend(a.backend)
     if a.delay < 0 or not math.isfinite(a.delay):
@@ -331,15 +338,11 @@ def _report(result: PathComparison, rec: RecordedRun) -> None:
 
 def register_cli(sub: Any, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:
     del scenario_args  # a replay takes its scenario from the run directory
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "replay",
+        _cmd_replay,
         help="watch a recorded run in sumo-gui (rerun with the controller, or play its fcd.xml)",
-        description="Rerun a run directory of `rampctl run` in sumo-gui with the controller driving (same "
-        "scenario, seed, distance and method), the view following the AV, its candidate paths and "
-        "chosen trajectory drawn, and the phase and C_AV shown; then check that the AV's path "
-        "equals the recorded steps.parquet. --fcd plays the recorded fcd.xml without the controller. "
-        "Needs a display: headless, use `xvfb-run -a rampctl replay ...`. "
-        "Exit 0 (a mismatch is a warning), 1 SUMO failed, 2 bad input or no display.",
     )
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory of `rampctl run` (never written)")
     p.add_argument("--fcd", action="store_true", help="play the recorded fcd.xml instead of rerunning the controller")
@@ -370,4 +373,3 @@ def register_cli(sub: Any, scenario_args: Callable[[argparse.ArgumentParser], No
         help="keep the replay's own run directory here (default: a temporary one, removed)",
     )
     p.add_argument("--force", action="store_true", help="replace an earlier replay directory at --out (nothing else)")
-    p.set_defaults(func=_cmd_replay)

@@ -32,6 +32,7 @@ from controller import __version__
 from controller.config import Scenario, load_scenario
 from controller.errors import InputError, Terminated
 from controller.outputs import SWEEP, claim
+from controller.subcommand import add_command
 from controller.sumo.tools import sumo_version
 from controller.sweep.grid import Grid, GridPoint, build_grid
 from controller.sweep.pool import DaskPool, LocalPool, Pool, RunFn, Scheduler
@@ -277,6 +278,9 @@ def _resume_command(a: argparse.Namespace, out: Path) -> str:
 
 
 def _cmd_sweep(a: argparse.Namespace) -> int:
+    """Run every point of the scenario's [sweep] grid (distances x trials x methods x sweep.axes)
+    into DIR/runs/<run_id>/, then DIR/runs.parquet and DIR/manifest.json. Exit 0: all ok; 1: some
+    runs failed; 2: bad input; 130: interrupted (Ctrl-C); 143: terminated (SIGTERM)."""
     if a.workers is not None and a.workers < 1:
         raise InputError(f"--workers: must be >= 1, got {a.workers}")
     sc = load_scenario(a.scenario, a.overrides)
@@ -304,15 +308,12 @@ _EXAMPLES = """examples:
 
 
 def register_cli(sub: Any, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "sweep",
+        _cmd_sweep,
         help="run the scenario's [sweep] grid headless (local processes or Dask)",
-        description="Run every point of the scenario's [sweep] grid (distances x trials x methods "
-        "x sweep.axes) into DIR/runs/<run_id>/, then DIR/runs.parquet and "
-        "DIR/manifest.json. Exit 0: all ok; 1: some runs failed; 2: bad input; "
-        "130: interrupted (Ctrl-C); 143: terminated (SIGTERM).",
-        epilog=_EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        examples=_EXAMPLES,
     )
     scenario_args(p)
     p.add_argument("--out", metavar="DIR", default=None, help="output directory (default: results/<scenario name>)")
@@ -337,4 +338,3 @@ def register_cli(sub: Any, scenario_args: Callable[[argparse.ArgumentParser], No
         help="continue the sweep in DIR: skip complete runs, redo failed and partial ones, add new grid points",
     )
     again.add_argument("--force", action="store_true", help="replace the sweep in DIR (nothing else)")
-    p.set_defaults(func=_cmd_sweep)
