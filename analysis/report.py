@@ -42,6 +42,7 @@ from controller.files import write_text_atomic
 from controller.planning.decision import THRESHOLD_PRINCIPLE
 
 REPORT_TITLE = "# Paper versus measured"  # report.md's first line: how an earlier report is recognised
+TRAFFIC_REPORT_TITLE = "# Traffic study"  # the same for a traffic sweep's report
 REPORT_FILES = ("report.md", "report.json")
 
 UNIT_DIGITS = {"s": 3, "m/s": 3, "%": 1, "runs": 0, "rank": 0}
@@ -517,7 +518,7 @@ def is_report(path: Path) -> bool:
     """``report.md`` or ``report.json`` beside an earlier ``report.md`` of :func:`write_report`."""
     try:
         with (path.parent / REPORT_FILES[0]).open(encoding="utf-8") as fh:
-            return fh.readline().startswith(REPORT_TITLE)
+            return fh.readline().startswith((REPORT_TITLE, TRAFFIC_REPORT_TITLE))
     except (OSError, UnicodeDecodeError):
         return False
 

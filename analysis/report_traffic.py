@@ -18,7 +18,7 @@ import pandas as pd
 
 from analysis.by_axis import axis_breakdown, cell_columns, mean_ci_text
 from analysis.load import MissingData, SweepData
-from analysis.report import FigureNote, Report, _figures_section, _json_value, _table, fmt
+from analysis.report import TRAFFIC_REPORT_TITLE, FigureNote, Report, _figures_section, _json_value, _table, fmt
 from analysis.style import method_label
 from analysis.traffic_study import (
     FLOW_AXIS,
@@ -77,7 +77,7 @@ def _header(data: SweepData) -> list[str]:
     name, sha = m.get("scenario", {}).get("name", "?"), str(m.get("scenario_sha256", "?"))[:12]
     run = m.get("scenario", {}).get("run", {})
     axes = "; ".join(f"`{k}` = {', '.join(_value_text(k, v) for v in vs)}" for k, vs in grid.get("axes", {}).items())
-    lines = [f"# Traffic study: `{data.root}`", ""]
+    lines = [f"{TRAFFIC_REPORT_TITLE}: `{data.root}`", ""]
     lines.append(f"- Scenario `{name}` (experiment `traffic`), sha256 `{sha}`")
     lines.append(
         f"- Grid: methods {', '.join(data.methods)}; axes {axes or 'none'}; {len(grid.get('seeds', []))} seeds each"

@@ -17,11 +17,21 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from controller.run import rundir
 from controller.run.rundir import NET
+from controller.sumo import sim
 from controller.sumo.road import read_road
 
+EVERY_RUN_WRITES = (rundir.SUMMARY, rundir.SCENARIO, rundir.DEMAND, rundir.STEPS, rundir.EVENTS)
+EVERY_RUN_WRITES += (sim.FCD, sim.SSM, sim.TRIPINFO)  # SUMO's outputs
 STOPPED_BELOW_MPS = 0.1  # "stopped"
 RAMP_LANE = 0  # steps.parquet's av_lane of the ramp lane
+
+
+def missing_outputs(run_dir: Path, *more: str) -> list[str]:
+    """The files of :data:`EVERY_RUN_WRITES` and ``more`` that the run left absent or empty."""
+    names = (*EVERY_RUN_WRITES, *more)
+    return [n for n in names if not (run_dir / n).is_file() or (run_dir / n).stat().st_size == 0]
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -132,6 +133,18 @@ def test_figures_are_the_traffic_ones(study: Path) -> None:
     figs = sorted(p.stem for p in (study / "figures").glob("*.png"))
     assert figs == ["traffic_conflicts", "traffic_delay", "traffic_speed_field", "traffic_throughput"]
     assert all((study / "figures" / f"{f}.svg").stat().st_size > 1000 for f in figs)
+
+
+def test_figures_again_replace_the_report_only_with_force(study: Path, tmp_path: Path) -> None:
+    """The traffic report is recognised as ours: a second ``rampctl figures`` refuses without
+    --force (exit 2, report untouched) and replaces it with --force (the same report)."""
+    copy = tmp_path / "again"
+    shutil.copytree(study, copy)
+    before = (copy / "report.md").read_bytes()
+    assert main(["figures", str(copy)]) == 2
+    assert (copy / "report.md").read_bytes() == before
+    assert main(["figures", str(copy), "--force"]) == 0
+    assert (copy / "report.md").read_text().replace(str(copy), str(study)).encode() == before
 
 
 def test_tables_load_with_numbers_as_numbers(study: Path) -> None:

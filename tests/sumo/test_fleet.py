@@ -23,6 +23,7 @@ from controller.domain.state import Lane
 from controller.run.loop import run_to_dir
 from controller.run.spec import RunSpec
 from controller.run.summary import summary_columns
+from tests.oracles.run_reference import missing_outputs
 
 WARMUP_S, MEASURE_S = 60.0, 240.0
 SETTINGS = [
@@ -58,24 +59,9 @@ def _window(begin: float, end: float) -> bool:
 
 
 def test_outputs_and_schema(runs: dict[str, Path]) -> None:
-    for name in (
-        "steps.parquet",
-        "avs.parquet",
-        "events.parquet",
-        "contacts.parquet",
-        "step_timing.parquet",
-        "loops.xml",
-        "e2.xml",
-        "edgedata.xml",
-        "lanedata.xml",
-        "edge_emissions.xml",
-        "tripinfo.xml",
-        "ssm.xml",
-        "fcd.xml",
-        "measure.add.xml",
-        "demand.rou.xml",
-    ):
-        assert (runs["a"] / name).stat().st_size > 0, name
+    more = ("avs.parquet", "contacts.parquet", "step_timing.parquet", "measure.add.xml")
+    detectors = ("loops.xml", "e2.xml", "edgedata.xml", "lanedata.xml", "edge_emissions.xml")
+    assert missing_outputs(runs["a"], *more, *detectors) == []
     s = _summary(runs["a"])
     flat = [k for k in s if k != "timing"] + [f"timing_{k}" for k in s["timing"]]
     assert set(flat) == set(summary_columns())

@@ -21,7 +21,7 @@ from controller.run.loop import run_to_dir
 from controller.run.spec import RunSpec
 from controller.run.summary import summary_columns
 from controller.sumo.tools import sumo_version
-from tests.oracles.run_reference import physics_violations, run_summary_mismatches
+from tests.oracles.run_reference import missing_outputs, physics_violations, run_summary_mismatches
 
 DISTANCES = {"a": 0.0, "b": 0.0, "c": 0.0, "ahead": 10.0, "behind": -10.0}
 SEEDS = {"a": 3, "b": 3, "c": 4, "ahead": 3, "behind": 3}
@@ -139,18 +139,7 @@ def test_other_seed_changes_background_traffic(runs):
 
 
 def test_outputs_present(runs):
-    for name in (
-        "summary.json",
-        "steps.parquet",
-        "fcd.xml",
-        "collisions.xml",
-        "ssm.xml",
-        "tripinfo.xml",
-        "scenario.json",
-        "events.parquet",
-        "candidates.parquet",
-    ):
-        assert (runs["a"] / name).stat().st_size > 0, name
+    assert missing_outputs(runs["a"], "collisions.xml", "candidates.parquet") == []
     st = _steps(runs["a"])
     for col in (
         "time_s",
