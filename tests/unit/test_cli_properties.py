@@ -81,7 +81,8 @@ def _in_range(key: str) -> st.SearchStrategy:
         return st.integers(int(lo if lo is not None else -(10**6)), int(min(hi, 10**9) if hi is not None else 10**6))
     if tp is float:
         return st.floats(lo if lo is not None else -1e6, hi if hi is not None else 1e6)
-    return st.just(DEFAULTS.get(key.split(".")[0], {}).get(key.split(".")[-1]))
+    section, _, name = key.partition(".")
+    return st.just(DEFAULTS.get(section, {}).get(name) if name else DEFAULTS.get(section))  # a top-level key: name, ...
 
 
 def value_for(key: str) -> st.SearchStrategy:
