@@ -288,6 +288,7 @@ class ArrowClusterPlanner:
         self._fails = np.empty((len(REASONS), M, N), dtype=bool)  # REASONS[1:] rows, then "ok" = True
         self._fails[-1] = True
         self._fail_tmp = np.empty((4, M, N), dtype=bool)
+        self._mot_max, self._mot_min = (np.empty((4, M, N), dtype=dt) for _ in range(2))
         self._code_of_row = np.array(list(range(1, len(REASONS))) + [0], dtype=np.int8)
         self._obs_cap = 0
         self._grow(3)  # FV, RV and the ramp leader; more obstacles reallocate
@@ -352,7 +353,7 @@ class ArrowClusterPlanner:
             v1,
             0.0 if clear_y_m is None else clear_y_m,
         )
-        if not all(math.isfinite(v) for v in vals) or math.isnan(x_limit_m):
+        if not all(map(math.isfinite, vals)) or math.isnan(x_limit_m):
             raise ValueError("plan: start state and arguments must be finite (x_limit_m may be inf)")
         dt = self._dt
         M, N = self.grid.shape
@@ -371,8 +372,8 @@ class ArrowClusterPlanner:
         np.multiply(t_e, t_e, out=tp[:, 7])
         np.multiply(tp[:, 7], t_e, out=tp[:, 8])
         np.divide(1.0, t_e, out=tp[:, 4])
-        for k in (3, 2, 1, 0):
-            np.multiply(tp[:, k + 1], tp[:, 4], out=tp[:, k])
+        tp[:, :4] = tp[:, 4:5]
+        np.multiply.accumulate(tp[:, 4::-1], axis=1, out=tp[:, 4::-1])  # T^-k = T^-(k-1) / T, k = 2..5
         xe_c, inv_xe = xp[:, 1:2], xp[:, 3:4]
         # 2. build: x' and x'' (k, m, n); u = x/x_e (m, k, n) and its powers; y~, y', y'' per m
         mix = self._x_mix
@@ -482,8 +483,10 @@ class ArrowClusterPlanner:
         """
         slope = dy_du * xp[:, 3:4]  # y' = (dy/du) / x_e at the quadrature nodes, (M, G)
         arc = x_e * (np.sqrt(1.0 + slope * slope) @ self.grid.arc_w)
-        curv = (np.outer(c_y, c_y).ravel() @ self._yx_map).reshape(2, -1) @ xp.T  # (2, M)
-        return np.concatenate([arc[None], curv])
+        out = np.empty((3, x_e.size))
+        out[0] = arc
+        np.matmul(((c_y[:, None] * c_y).reshape(-1) @ self._yx_map).reshape(2, -1), xp.T, out=out[1:])
+        return out
 
     def _xt_integrals(self, xp: _F64, v0: float, v1: float, a0: float, v_des: float) -> tuple[_F64, _F64, _F64]:
         """The three integrals of eq. 10 (3, M, N), U_xt (M, N) and the coefficients b (M*N, 6).
@@ -516,7 +519,9 @@ class ArrowClusterPlanner:
         np.multiply(t, kap, out=alat)
         np.multiply(alat, yp, out=t)
         at += t
-        return self._mot.max(axis=1), self._mot.min(axis=1)  # (4, M, N)
+        np.maximum.reduce(self._mot, axis=1, out=self._mot_max)
+        np.minimum.reduce(self._mot, axis=1, out=self._mot_min)
+        return self._mot_max, self._mot_min  # (4, M, N)
 
     def _traffic(
         self,
@@ -576,8 +581,9 @@ class ArrowClusterPlanner:
                 )
             )
         par = np.array(rows)  # (n_obs, 7): vx, rear~ - x~0, y~0, vy~, hi, w~^2, rear~
+        par_s = par.astype(dt)[:, :, None, None, None]  # each column as (n_obs, 1, 1, 1) in the sample dtype
         col = (n_obs, 1, 1, 1)
-        w2, rear = par[:, 5].reshape(col).astype(dt), par[:, 6].reshape(col)
+        w2 = par_s[:, 5]
         base = self._lhs_base
         base[:K, :3] = sx * self._lhs[0]
         # the AV after T: x_e + v1 tau with v1 = (x_e/T, 1, T) . v1_of
@@ -602,14 +608,14 @@ class ArrowClusterPlanner:
             lhs[:] = base
             lhs[:, :, 1] += vx * self._t_over_T
             lhs[:, :, 3] += par[:, 1, None] + vx * self._tau_col
-            y_obs = None if lateral else par[:, 2].reshape(col)  # lateral motion: dy below, in place
-            hi, x_obs = par[:, 4].reshape(col), None
+            y_obs = None if lateral else par_s[:, 2]  # lateral motion: dy below, in place
+            hi, x_obs = par_s[:, 4], None
         else:
             pred = predict(obstacles, self._pred_t, model=cfg.prediction)
             lhs[:] = base
             lhs[:, :, 3] += par[:, 6, None]
             x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m
-            hi = sx * (front + tg * pred.speed_mps) + par[:, 6, None, None, None]
+            hi = (sx * (front + tg * pred.speed_mps) + par[:, 6, None, None, None]).astype(dt)
 
         neg_tv = self._neg_tv
         dxr, dy = self._dx[:n_obs], self._dy[:n_obs]
@@ -619,28 +625,28 @@ class ArrowClusterPlanner:
             dxr -= x_obs.astype(dt)
         if y_obs is None:  # dy~ = y~ - y~0 - vy~ t
             assert times is not None
-            np.multiply(par[:, 3].reshape(col).astype(dt), times, out=dy)
+            np.multiply(par_s[:, 3], times, out=dy)
             np.subtract(self._ys, dy, out=dy)
-            dy -= par[:, 2].reshape(col).astype(dt)
+            dy -= par_s[:, 2]
         else:
-            np.subtract(self._ys, y_obs.astype(dt), out=dy)
+            np.subtract(self._ys, y_obs.astype(dt, copy=False), out=dy)
         np.multiply(dy, dy, out=dy)  # dy~^2 from here on
         np.less(dy, w2, out=b1)
-        np.less(dxr, np.asarray(hi).astype(dt), out=b2)
+        np.less(dxr, hi, out=b2)
         b1 &= b2
         np.greater(dxr, neg_tv, out=b2)
         b1 &= b2
-        hit = b1.reshape(n_obs * kx, M * N).any(axis=0).reshape(M, N)
+        hit = np.logical_or.reduce(b1.reshape(n_obs * kx, M * N), axis=0).reshape(M, N)
         # risk distance over the K samples only (the post rows serve the gap test), in place
         dx, dyk = dxr[:, :K], dy[:, :K]
-        dx -= rear.astype(dt)
+        dx -= par_s[:, 6]
         if self._use_x:
             np.multiply(dx, dx, out=dx)
             if self._use_y:
                 dx += dyk
-            return hit, dx.min(axis=1)  # (M, N), (n_obs, M, N)
+            return hit, np.minimum.reduce(dx, axis=1)  # (M, N), (n_obs, M, N)
         if self._use_y:
-            return hit, dyk.min(axis=1)
+            return hit, np.minimum.reduce(dyk, axis=1)
         return hit, np.zeros((n_obs, M, N), dtype=dt)  # p1 = p2 = 0: no distance information, d = 0
 
     def _result(
@@ -663,7 +669,9 @@ class ArrowClusterPlanner:
         M, N = self.grid.shape
         u_total = (cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
         feasible = reason == 0
-        by_m = np.repeat(np.vstack([x_e, u_yx, i_yx]), N, axis=1)  # the y-x side depends on m only
+        by_m = np.empty((5, M, N))  # the y-x side depends on m only
+        by_m[0], by_m[1], by_m[2:] = x_e[:, None], u_yx[:, None], i_yx[:, :, None]
+        by_m = by_m.reshape(5, -1)
         table = CandidateTable(
             m=self._m_idx,
             n=self._n_idx,
@@ -691,7 +699,7 @@ class ArrowClusterPlanner:
         reasons = dict(zip(REASONS, np.bincount(reason, minlength=len(REASONS)).tolist()))
         if reasons["ok"] == 0:
             return Plan(ok=False, chosen=None, trajectory=None, candidates=table, reasons=reasons)
-        chosen = int(np.argmin(np.where(feasible, u_total, np.inf)))
+        chosen = int(np.where(feasible, u_total, np.inf).argmin())
         m, n = divmod(chosen, N)
         traj = QuinticTrajectory(
             x0_m=start.x_m,
