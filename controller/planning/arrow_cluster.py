@@ -582,7 +582,6 @@ class ArrowClusterPlanner:
             )
         par = np.array(rows)  # (n_obs, 7): vx, rear~ - x~0, y~0, vy~, hi, w~^2, rear~
         par_s = par.astype(dt)[:, :, None, None, None]  # each column as (n_obs, 1, 1, 1) in the sample dtype
-        col = (n_obs, 1, 1, 1)
         w2 = par_s[:, 5]
         base = self._lhs_base
         base[:K, :3] = sx * self._lhs[0]
