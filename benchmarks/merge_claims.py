@@ -6,7 +6,10 @@ Per directory and method: runs, merged, ramp stops, AV-caused collisions (the pr
 check and SUMO's), mean speed over runs and its std, decision time mean and std; for a
 method with a first plan (``candidates.parquet``): the median feasible share of the first
 plan's candidates and the share of first plans whose chosen candidate is strictly inside
-the grid (neither index on the first or last row of its sampling dimension).
+the grid (neither index on the first or last row of its sampling dimension). Diagnostics of
+the unmet floors (docs/planner-results.md): the seed with the lowest mean speed, the std over
+runs without it, the share of runs deciding within 1 ms of the most common decision time, and
+the largest executed steering rate.
 """
 
 from __future__ import annotations
@@ -43,6 +46,11 @@ def measures(root: Path, method: str) -> dict[str, object]:
     speed = ok["mean_speed_mps"].astype(float)
     decision = ok["decision_time_s"].astype(float).dropna()
     feasible, inside, plans = first_plan_measures(root, list(ok["run_id"]))
+    by_seed = ok.groupby("seed")["mean_speed_mps"].mean()
+    worst = by_seed.idxmin() if len(by_seed) else None
+    others = speed[ok["seed"] != worst]
+    modal = decision.round(3).mode()
+    modal_share = float((abs(decision - modal.iloc[0]) <= 1e-3).mean()) if len(modal) else float("nan")
     return {
         "sweep": str(root),
         "method": method,
@@ -59,6 +67,11 @@ def measures(root: Path, method: str) -> dict[str, object]:
         "first_plans": plans,
         "feasible_share_median": round(feasible, 4),
         "chosen_inside_share": round(inside, 3),
+        "slowest_seed": worst,
+        "slowest_seed_mean_speed_mps": round(float(by_seed.min()), 2) if len(by_seed) else float("nan"),
+        "std_speed_without_slowest_seed_mps": round(float(others.std(ddof=1)), 2) if len(others) > 1 else float("nan"),
+        "decision_at_modal_time_share": round(modal_share, 3),
+        "max_steer_rate_radps": round(float(ok["max_steer_rate_radps"].astype(float).max()), 3),
     }
 
 

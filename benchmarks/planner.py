@@ -10,7 +10,9 @@ lane, RV and the ramp leader on the ramp), 50 risk samples, default weights.
 Every configuration is timed in the same run, in blocks of consecutive plans that
 take turns, and reported as the median (and 10th/90th percentile) of single-plan
 wall times; "tilted" repeats the vectorised timing with the obstacles at a 0.01 rad
-heading (lateral motion: the general, slower prediction path).
+heading (lateral motion: the general, slower prediction path); "rate" with the steering-rate
+check of the proposed method (``tracking.max_steer_rate_radps`` = 0.5 rad/s: the third derivative of y(x) and one more
+motion row).
 """
 
 from __future__ import annotations
@@ -178,6 +180,7 @@ def main() -> None:
     cfgs = {n: dataclasses.replace(PlannerConfig(), num_d=n, num_t=n, risk_samples=50) for n in SIZES}
     planners = {n: ArrowClusterPlanner(cfgs[n], vehicle) for n in SIZES}
     tilted = {n: ArrowClusterPlanner(cfgs[n], vehicle) for n in SIZES}
+    rated = {n: ArrowClusterPlanner(cfgs[n], vehicle, max_steer_rate_radps=0.5) for n in SIZES}
     _, _, kwargs_tilted = scene(heading_rad=0.01)
 
     # warm-up (buffers, BLAS threads, caches) and a correctness cross-check
@@ -185,13 +188,20 @@ def main() -> None:
         for _ in range(50):
             planners[n].plan(start, **kwargs)
             tilted[n].plan(start, **kwargs_tilted)
+            rated[n].plan(start, **kwargs)
     vec: dict[int, list[float]] = {n: [] for n in SIZES}
     vec_tilted: dict[int, list[float]] = {n: [] for n in SIZES}
+    vec_rated: dict[int, list[float]] = {n: [] for n in SIZES}
     # blocks of BLOCK consecutive plans (a loop replanning every step), the sizes taking
     # turns so that machine noise hits every size alike
     for _ in range(max(1, args.repeats // BLOCK)):
         for n in SIZES:
-            for planner, kw, out in ((planners[n], kwargs, vec[n]), (tilted[n], kwargs_tilted, vec_tilted[n])):
+            turns = (
+                (planners[n], kwargs, vec[n]),
+                (tilted[n], kwargs_tilted, vec_tilted[n]),
+                (rated[n], kwargs, vec_rated[n]),
+            )
+            for planner, kw, out in turns:
                 for _ in range(BLOCK):
                     t0 = time.perf_counter()
                     planner.plan(start, **kw)
@@ -213,22 +223,23 @@ def main() -> None:
     )
     print(
         f"{'cluster':>8} {'cands':>6} | {'vec p10':>8} {'median':>8} {'p90':>8} {'plans/s':>8} {'us/cand':>8}"
-        f" | {'tilted':>8} | {'loop med':>9} {'plans/s':>8} {'us/cand':>8} | {'speed-up':>8}"
+        f" | {'tilted':>8} {'rate':>8} | {'loop med':>9} {'plans/s':>8} {'us/cand':>8} | {'speed-up':>8}"
     )
     for n in SIZES:
         c = n * n
         p10, med, p90 = _percentiles(vec[n])
-        med_t = _percentiles(vec_tilted[n])[1]
+        med_t, med_r = _percentiles(vec_tilted[n])[1], _percentiles(vec_rated[n])[1]
         lmed = statistics.median(loop[n])
         print(
             f"{n:>3}x{n:<4} {c:>6} | {p10 * 1e3:>6.3f}ms {med * 1e3:>6.3f}ms {p90 * 1e3:>6.3f}ms {1 / med:>8.0f}"
-            f" {med / c * 1e6:>8.3f} | {med_t * 1e3:>6.3f}ms | {lmed * 1e3:>7.1f}ms {1 / lmed:>8.1f}"
-            f" {lmed / c * 1e6:>8.1f} | {lmed / med:>7.0f}x"
+            f" {med / c * 1e6:>8.3f} | {med_t * 1e3:>6.3f}ms {med_r * 1e3:>6.3f}ms"
+            f" | {lmed * 1e3:>7.1f}ms {1 / lmed:>8.1f} {lmed / c * 1e6:>8.1f} | {lmed / med:>7.0f}x"
         )
     med20, loop20 = _percentiles(vec[20])[1], statistics.median(loop[20])
     print(
         f"20x20 median {med20 * 1e3:.3f} ms per plan ({med20 / 400 * 1e6:.2f} us per candidate), "
-        f"{loop20 / med20:.0f}x faster than the per-candidate loop ({loop20 * 1e3:.1f} ms)"
+        f"{loop20 / med20:.0f}x faster than the per-candidate loop ({loop20 * 1e3:.1f} ms); "
+        f"with the steering-rate check {_percentiles(vec_rated[20])[1] * 1e3:.3f} ms"
     )
 
 

@@ -102,8 +102,30 @@ def motion_along_path(
     return v, xdd * root + v * v * kappa * yp, kappa
 
 
+def steer_rate_along_path(
+    *,
+    x_dot_mps: ArrayLike,
+    slope: ArrayLike,
+    slope_dx_per_m: ArrayLike,
+    slope_dx2_per_m2: ArrayLike,
+    wheelbase_m: float,
+) -> NDArray[np.float64]:
+    """The steering rate delta' (rad/s) that drives y(x) at x' = dx/dt on eq. 1.
+
+    delta = atan(L kappa) (:func:`steer_from_curvature`), so ``delta' = L kappa' / (1 + (L kappa)^2)``
+    with ``kappa' = (d kappa/dx) x'`` and, from kappa = y''/q^(3/2) with q = 1 + y'^2,
+    ``d kappa/dx = (y''' q - 3 y' y''^2) / q^(5/2)`` (``slope_dx2_per_m2`` is y''').
+    """
+    xd, yp, ypp, yppp = (np.asarray(v, dtype=float) for v in (x_dot_mps, slope, slope_dx_per_m, slope_dx2_per_m2))
+    q = 1.0 + yp * yp
+    root = np.sqrt(q)
+    lk = wheelbase_m * ypp / (q * root)
+    rate: NDArray[np.float64] = wheelbase_m * xd * (yppp * q - 3.0 * yp * ypp * ypp) / (q * q * root) / (1.0 + lk * lk)
+    return rate
+
+
 # Reason codes shared by :meth:`Limits.violation` and the planner's candidate table.
-LIMIT_REASONS = ("speed", "accel", "curvature", "lat_accel")
+LIMIT_REASONS = ("speed", "accel", "curvature", "lat_accel", "steer_rate")
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,10 +143,12 @@ class Limits:
     max_decel_mps2: float
     max_curvature_per_m: float
     max_lat_accel_mps2: float
+    max_steer_rate_radps: float = math.inf  # inf: not checked (the planner then skips the rate)
     rel_tol: float = 1e-6
 
     @classmethod
-    def from_config(cls, cfg: VehicleConfig) -> Limits:
+    def from_config(cls, cfg: VehicleConfig, *, max_steer_rate_radps: float = math.inf) -> Limits:
+        """``max_steer_rate_radps``: the steering actuator's rate limit (``tracking.max_steer_rate_radps``)."""
         return cls(
             min_speed_mps=cfg.min_speed_mps,
             max_speed_mps=cfg.max_speed_mps,
@@ -133,6 +157,7 @@ class Limits:
             # the steering limit is a curvature limit through kappa = tan(delta)/L
             max_curvature_per_m=math.tan(cfg.max_steer_rad) / cfg.wheelbase_m,
             max_lat_accel_mps2=cfg.max_lat_accel_mps2,
+            max_steer_rate_radps=max_steer_rate_radps,
         )
 
     def _widen(self, bound: float, sign: float) -> float:
@@ -145,19 +170,28 @@ class Limits:
             "accel": (self._widen(-self.max_decel_mps2, -1), self._widen(self.max_accel_mps2, 1)),
             "curvature": (self._widen(-self.max_curvature_per_m, -1), self._widen(self.max_curvature_per_m, 1)),
             "lat_accel": (self._widen(-self.max_lat_accel_mps2, -1), self._widen(self.max_lat_accel_mps2, 1)),
+            "steer_rate": (self._widen(-self.max_steer_rate_radps, -1), self._widen(self.max_steer_rate_radps, 1)),
         }
 
-    def violation(self, *, speed_mps: ArrayLike, accel_mps2: ArrayLike, curvature_per_m: ArrayLike) -> str | None:
+    def violation(
+        self,
+        *,
+        speed_mps: ArrayLike,
+        accel_mps2: ArrayLike,
+        curvature_per_m: ArrayLike,
+        steer_rate_radps: ArrayLike = 0.0,
+    ) -> str | None:
         """First reason (in :data:`LIMIT_REASONS` order) any sample violates, else None.
 
         Speed is signed (negative = reversing, below any min speed >= 0); the
-        lateral acceleration is ``v^2 kappa``.
+        lateral acceleration is ``v^2 kappa``; the steering rate as :func:`steer_rate_along_path` gives it.
         """
         values = {
             "speed": np.asarray(speed_mps),
             "accel": np.asarray(accel_mps2),
             "curvature": np.asarray(curvature_per_m),
             "lat_accel": np.asarray(speed_mps) ** 2 * np.asarray(curvature_per_m),
+            "steer_rate": np.asarray(steer_rate_radps),
         }
         for name, (lo, hi) in self.bounds().items():
             v = values[name]

@@ -66,7 +66,10 @@ class ProposedMethod(Method):
 
     def __init__(self, sc: Scenario, road: RoadGeometry) -> None:
         super().__init__(sc, road)
-        self.planner = ArrowClusterPlanner(sc.planner, sc.vehicle)
+        # the steering actuator's rate limit is a candidate check too (eq. 1: delta' from the path), so
+        # no plan asks for steering the tracker cannot follow (docs/tracking.md)
+        rate = sc.tracking.max_steer_rate_radps
+        self.planner = ArrowClusterPlanner(sc.planner, sc.vehicle, max_steer_rate_radps=rate)
         # A second, shorter cluster for merging slowly near the ramp end (or from a stop):
         # the paper's d_min..d_max assumes ramp speeds, and a stopped AV cannot reach them.
         p = sc.planner
@@ -77,7 +80,7 @@ class ProposedMethod(Method):
             t_max_s=max(p.slow_t_max_s, p.t_min_s),
             v_end_band_mps=p.slow_v_end_band_mps,
         )
-        self.slow_planner = ArrowClusterPlanner(slow, sc.vehicle)
+        self.slow_planner = ArrowClusterPlanner(slow, sc.vehicle, max_steer_rate_radps=rate)
         self.unsat = Unsatisfaction(sc.decision, desired_speed_mps=sc.av.desired_speed_mps)
         self.rules = GapRules.from_scenario(sc, road)
         self.gap: GapOption | None = None

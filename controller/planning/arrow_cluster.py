@@ -109,7 +109,7 @@ __all__ = [
     "risk_term",
 ]
 
-_MOTION = ("speed", "accel", "curvature", "lat_accel")  # rows of the motion buffer, in REASONS order
+_MOTION = ("speed", "accel", "curvature", "lat_accel", "steer_rate")  # rows of the motion buffer, in REASONS order
 # obstacles per pass of the traffic stage: each pass's arrays (a few obstacles x samples x
 # candidates) stay near the L2 cache size; a fleet's AV can see 20 or more vehicles
 OBSTACLE_CHUNK = 3
@@ -175,15 +175,27 @@ def _xt_monomial_map(q: _F64, bases: tuple[_F64, _F64, _F64, _F64], w_xt: tuple[
 class ArrowClusterPlanner:
     """Vectorised arrow cluster (eqs 5-11); see the module docstring."""
 
-    def __init__(self, planner: PlannerConfig, vehicle: VehicleConfig, *, sample_dtype: DTypeLike = np.float32) -> None:
+    def __init__(
+        self,
+        planner: PlannerConfig,
+        vehicle: VehicleConfig,
+        *,
+        sample_dtype: DTypeLike = np.float32,
+        max_steer_rate_radps: float = math.inf,
+    ) -> None:
+        """``max_steer_rate_radps``: the steering actuator's rate limit (``tracking.max_steer_rate_radps``);
+        inf skips the rate check and its y^(3) row."""
         if planner.d_max_m < planner.d_min_m or planner.t_max_s < planner.t_min_s:
             raise ValueError("planner: d_max_m >= d_min_m and t_max_s >= t_min_s required")
         self.cfg, self.vehicle = planner, vehicle
         self.grid = g = ClusterGrid.from_config(planner)
-        self.limits = Limits.from_config(vehicle)
+        self.limits = Limits.from_config(vehicle, max_steer_rate_radps=max_steer_rate_radps)
+        self._rate = math.isfinite(max_steer_rate_radps)
+        motion = _MOTION if self._rate else _MOTION[:-1]
+        R = self._orders = 4 if self._rate else 3  # y, y', y'' (and y^(3)) per sample
         bounds = self.limits.bounds()
-        self._lo = np.array([bounds[r][0] for r in _MOTION])[:, None, None]
-        self._hi = np.array([bounds[r][1] for r in _MOTION])[:, None, None]
+        self._lo = np.array([bounds[r][0] for r in motion])[:, None, None]
+        self._hi = np.array([bounds[r][1] for r in motion])[:, None, None]
         dt = self._dt = np.dtype(sample_dtype)
         s = g.s
         (M, N), K, P = g.shape, s.size, g.post_tau_s.size
@@ -247,9 +259,9 @@ class ArrowClusterPlanner:
         # y~, y', y'' rows per m from alpha: alpha D_r scaled by (s_y, 1/x_e, 1/x_e^2), columns in the
         # power order of the buffer, [u, u^2, u^3, u^4, u^5, 1]
         perm = [1, 2, 3, 4, 5, 0]
-        d_cat = np.stack([quintic.derivative_matrix(r)[:, perm] for r in range(3)])  # (3, 6, 6)
+        d_cat = np.stack([quintic.derivative_matrix(r)[:, perm] for r in range(R)])  # (R, 6, 6)
         d_cat[0] *= sy
-        self._d_arc = np.concatenate([d_cat.transpose(1, 0, 2).reshape(6, 18), arc_d1], axis=1)  # (6, 18 + G)
+        self._d_arc = np.concatenate([d_cat.transpose(1, 0, 2).reshape(6, 6 * R), arc_d1], axis=1)  # (6, 6 R + G)
 
         # --- buffers, sample layout (k, m, n) = (k, candidate). Buffers that are dead by the time
         # the next stage starts are reused (the working set stays near the L2 cache size):
@@ -265,14 +277,15 @@ class ArrowClusterPlanner:
         self._rhs_o[3] = 1.0
         self._rhs_u = np.empty((M, 3, N), dtype=dt)  # u = x/x_e: (1, T/x_e, T^2/x_e)
         self._rhs_u[:, 0] = 1.0
-        self._kin = np.empty((4, K, M, N), dtype=dt)  # x', x'', y', y'' (contiguous: reused for dy)
+        self._kin = np.empty((R + 1, K, M, N), dtype=dt)  # x', x'', y', y'' (, y^(3)) (contiguous: reused for dy)
         self._xd_xdd, self._yd = self._kin[:2], self._kin[2:]
         self._pow = np.empty((6, M, K * N), dtype=dt)  # u^1..u^5, 1 per m over (k, n)
         self._pow[5] = 1.0
-        self._mot = self._pow[:4].reshape(4, K, M, N)  # rows of _MOTION: v, a_t, kappa, a_lat
-        self._y_mk = np.empty((M, 3, K * N), dtype=dt)
+        self._mot = self._pow[: len(motion)].reshape(-1, K, M, N)  # rows of _MOTION: v, a_t, kappa, a_lat (, rate)
+        self._y_mk = np.empty((M, R, K * N), dtype=dt)
         flat = self._y_mk.reshape(-1)
         self._q_buf, self._r_buf, self._t_buf = (flat[i * E : (i + 1) * E].reshape(K, M, N) for i in range(3))
+        self._w_buf = flat[3 * E : 4 * E].reshape(K, M, N) if self._rate else self._t_buf
         self._neg_tv = flat[: kx * C].reshape(kx, M, N)  # -s_x t_gap v_AV (after the motion stage)
         self._ys = np.empty((kx, M, N), dtype=dt)  # y~, post rows = y_target
         self._pred_t = np.empty((kx, M, N))  # prediction times t_k = T s_k, then T + tau_p (predict())
@@ -287,8 +300,9 @@ class ArrowClusterPlanner:
 
         self._fails = np.empty((len(REASONS), M, N), dtype=bool)  # REASONS[1:] rows, then "ok" = True
         self._fails[-1] = True
-        self._fail_tmp = np.empty((4, M, N), dtype=bool)
-        self._mot_max, self._mot_min = (np.empty((4, M, N), dtype=dt) for _ in range(2))
+        self._fails[REASONS.index("steer_rate") - 1] = False  # row of REASONS[i + 1]; stays so without the rate check
+        self._fail_tmp = np.empty((len(motion), M, N), dtype=bool)
+        self._mot_max, self._mot_min = (np.empty((len(motion), M, N), dtype=dt) for _ in range(2))
         self._code_of_row = np.array(list(range(1, len(REASONS))) + [0], dtype=np.int8)
         self._obs_cap = 0
         self._grow(3)  # FV, RV and the ramp leader; more obstacles reallocate
@@ -396,10 +410,11 @@ class ArrowClusterPlanner:
         np.multiply(p[1], p[0:2], out=p[2:4])  # u^3, u^4
         np.multiply(p[3], p[0], out=p[4])
         alpha = xp[:, 2::-1] @ a_y  # (M, 6)
-        rows_y = alpha @ self._d_arc  # (M, 18 + G): the y, y', y'' rows in the buffer's power order, y' at the nodes
-        a3 = (rows_y[:, :18].reshape(M, 3, 6) * xp[:, 2:5, None]).astype(dt)
+        R = self._orders
+        rows_y = alpha @ self._d_arc  # (M, 6 R + G): the y, y', ... rows in the buffer's power order, y' at the nodes
+        a3 = (rows_y[:, : 6 * R].reshape(M, R, 6) * xp[:, 2 : 2 + R, None]).astype(dt)
         np.matmul(a3, p.transpose(1, 0, 2), out=self._y_mk)
-        y_mk = self._y_mk.reshape(M, 3, K, N)
+        y_mk = self._y_mk.reshape(M, R, K, N)
         self._ys[:K] = y_mk[:, 0].transpose(1, 0, 2)
         self._yd[...] = y_mk[:, 1:].transpose(1, 2, 0, 3)
         self._ys[K:] = self._sy * y_target_m
@@ -412,20 +427,21 @@ class ArrowClusterPlanner:
         fails[0] = x_limit_fails(start, a_coef, x_e, y_target_m=y_target_m, x_limit_m=x_limit_m, clear_y_m=clear_y_m)[
             :, None
         ]
-        np.less(mot_min, self._lo, out=fails[1:5])
+        rows = fails[1 : 1 + mot_min.shape[0]]
+        np.less(mot_min, self._lo, out=rows)
         np.greater(mot_max, self._hi, out=self._fail_tmp)
-        fails[1:5] |= self._fail_tmp
+        rows |= self._fail_tmp
         v1_of = (2.0, -v0, -a0 / 6.0) if self._free_end else (0.0, v1, 0.0)
         v_end = (2.0 * xe_c * tp[:, 4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
         # the traffic stage's flags come after the kinematic ones: when no candidate can be driven
         # they change no reason, and no risk picks a candidate
-        drivable = score_undrivable or not fails[:5].any(axis=0).all()
+        drivable = score_undrivable or not fails[:-2].any(axis=0).all()
         collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of) if drivable else (None, None)
-        fails[5] = False if collision is None else collision
+        fails[-2] = False if collision is None else collision
         reason = self._code_of_row[fails.argmax(axis=0).ravel()]
 
         # 3. score: closed forms and the arc length (float64); U_risk NaN when not computed
-        i_yx = self._yx_integrals(rows_y[:, 18:], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
+        i_yx = self._yx_integrals(rows_y[:, 6 * R :], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
         u_yx = self._w_yx @ i_yx
         i_xt, u_xt, b_coef = self._xt_integrals(xp, v0, v1, a0, desired_speed_mps)
         if d_min is not None:
@@ -502,13 +518,14 @@ class ArrowClusterPlanner:
         return losses[:3], losses[3], rows[:, 4:].transpose(0, 2, 1).reshape(M * N, 6)
 
     def _motion(self) -> tuple[NDArray[np.floating[Any]], NDArray[np.floating[Any]]]:
-        """Speed, tangential accel, curvature and lateral accel at the samples; max/min over them.
+        """Speed, tangential accel, curvature, lateral accel (and steering rate) at the samples; max/min over them.
 
-        The formulas of :func:`controller.domain.bicycle.motion_along_path`, in place.
+        The formulas of :func:`controller.domain.bicycle.motion_along_path` (and
+        :func:`controller.domain.bicycle.steer_rate_along_path`), in place.
         """
-        yp, ypp = self._yd
+        yp, ypp = self._yd[:2]
         q, r, t = self._q_buf, self._r_buf, self._t_buf
-        v, at, kap, alat = self._mot
+        v, at, kap, alat = self._mot[:4]
         np.multiply(yp, yp, out=q)
         q += 1.0
         np.sqrt(q, out=r)
@@ -519,6 +536,22 @@ class ArrowClusterPlanner:
         np.multiply(t, kap, out=alat)
         np.multiply(alat, yp, out=t)
         at += t
+        if self._rate:  # delta' = L x' (y^(3) q - 3 y' y''^2) / q^(5/2) / (1 + (L kappa)^2)
+            rate, w, wb = self._mot[4], self._w_buf, self.vehicle.wheelbase_m
+            np.multiply(yp, ypp, out=w)
+            w *= ypp
+            w *= 3.0
+            np.multiply(self._yd[2], q, out=rate)
+            rate -= w
+            rate *= self._xd_xdd[0]
+            np.multiply(q, q, out=w)
+            w *= r
+            rate /= w
+            np.multiply(kap, wb, out=w)
+            w *= w
+            w += 1.0
+            rate /= w
+            rate *= wb
         np.maximum.reduce(self._mot, axis=1, out=self._mot_max)
         np.minimum.reduce(self._mot, axis=1, out=self._mot_min)
         return self._mot_max, self._mot_min  # (4, M, N)
@@ -668,9 +701,9 @@ class ArrowClusterPlanner:
         M, N = self.grid.shape
         u_total = (cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
         feasible = reason == 0
-        by_m = np.empty((5, M, N))  # the y-x side depends on m only
-        by_m[0], by_m[1], by_m[2:] = x_e[:, None], u_yx[:, None], i_yx[:, :, None]
-        by_m = by_m.reshape(5, -1)
+        grid_m = np.empty((5, M, N))  # the y-x side depends on m only
+        grid_m[0], grid_m[1], grid_m[2:] = x_e[:, None], u_yx[:, None], i_yx[:, :, None]
+        by_m = grid_m.reshape(5, -1)
         table = CandidateTable(
             m=self._m_idx,
             n=self._n_idx,

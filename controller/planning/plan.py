@@ -25,7 +25,7 @@ from controller.domain.prediction import predict
 from controller.domain.state import Neighbour, VehicleState
 from controller.planning import quintic
 
-REASONS = ("ok", "x_limit", "speed", "accel", "curvature", "lat_accel", "collision")
+REASONS = ("ok", "x_limit", "speed", "accel", "curvature", "lat_accel", "steer_rate", "collision")
 RISK_MIN_DISTANCE = 1e-6  # clip of d in 1/(1 - exp(-d)): the term is then <= ~1e6
 
 

@@ -34,7 +34,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from controller.config import PlannerConfig, VehicleConfig
-from controller.domain.bicycle import Limits, motion_along_path, xt_start, yx_start
+from controller.domain.bicycle import Limits, motion_along_path, steer_rate_along_path, xt_start, yx_start
 from controller.domain.prediction import predict
 from controller.domain.state import Neighbour, VehicleState
 from controller.planning import quintic
@@ -193,6 +193,7 @@ def plan_reference(
     v_end_mps: float | None = None,
     clear_y_m: float | None = None,
     samples: tuple[np.ndarray, np.ndarray] | None = None,
+    max_steer_rate_radps: float = math.inf,
 ) -> Plan:
     """Same contract as :meth:`controller.planning.arrow_cluster.ArrowClusterPlanner.plan`.
 
@@ -201,7 +202,7 @@ def plan_reference(
     a candidate passing an obstacle is ill-conditioned: a 1e-12 s difference in T moves it by
     1e-9 relative)."""
     grid = ClusterGrid.from_config(planner)
-    limits = Limits.from_config(vehicle)
+    limits = Limits.from_config(vehicle, max_steer_rate_radps=max_steer_rate_radps)
     L, vd = vehicle.wheelbase_m, desired_speed_mps
     vc = planner.v_comfort_mps if v_end_mps is None else v_end_mps
     y_s, yp_s, ypp_s = yx_start(start, wheelbase_m=L)
@@ -242,6 +243,13 @@ def plan_reference(
             u_xt = sum(w * i for w, i in zip(w_xt, i_xt))
             t = T * grid.s
             xr, y, v, acc, kappa = candidate_motion(a, b, t)
+            rate = steer_rate_along_path(
+                x_dot_mps=quintic.evaluate(b, t, 1),
+                slope=quintic.evaluate(a, xr, 1),
+                slope_dx_per_m=quintic.evaluate(a, xr, 2),
+                slope_dx2_per_m2=quintic.evaluate(a, xr, 3),
+                wheelbase_m=L,
+            )
             u_risk, hit = 0.0, False  # 3. score risk (eq. 11) and 4. the collision rule
             if obstacles:
                 pred = predict(obstacles, t, model=planner.prediction)
@@ -275,9 +283,8 @@ def plan_reference(
             if late:
                 reason = "x_limit"
             else:
-                reason = limits.violation(speed_mps=v, accel_mps2=acc, curvature_per_m=kappa) or (
-                    "collision" if hit else "ok"
-                )
+                violated = limits.violation(speed_mps=v, accel_mps2=acc, curvature_per_m=kappa, steer_rate_radps=rate)
+                reason = violated or ("collision" if hit else "ok")
             u_total = planner.w_yx * u_yx + planner.w_xt * u_xt + planner.w_risk * u_risk
             row = dict(m=m, n=n, x_end_m=x_e, t_end_s=T, v_end_mps=v1)
             row |= dict(U_yx=u_yx, U_xt=u_xt, U_risk=u_risk, U_total=u_total)

@@ -11,6 +11,7 @@ from controller.domain.bicycle import (
     Limits,
     curvature_from_steer,
     steer_from_curvature,
+    steer_rate_along_path,
     step,
     xt_start,
     yx_start,
@@ -120,6 +121,30 @@ def test_motion_along_path_matches_finite_differences_of_a_quintic_motion():
     xd, yd = (x1 - x0) / (2 * h), (y1 - y0) / (2 * h)
     xdd, ydd = (x1 - 2 * xs + x0) / h**2, (y1 - 2 * ys + y0) / h**2
     np.testing.assert_allclose(kappa, (xd * ydd - yd * xdd) / (xd**2 + yd**2) ** 1.5, atol=1e-6)
+
+
+def test_steer_rate_is_the_time_derivative_of_the_steering_a_path_needs():
+    """delta' of eq. 1 along a steep, slow lane change (x_e = 12 m at 5 m/s) against a central
+    difference of delta(t) = atan(L kappa(t))."""
+    L = VehicleConfig().wheelbase_m
+    b = quintic.solve(p0=0.0, v0=5.0, a0=0.2, p1=12.0, v1=4.0, a1=0.0, T=2.6)
+    a = quintic.solve(p0=-3.5, v0=0.05, a0=0.01, p1=0.0, v1=0.0, a1=0.0, T=12.0)
+    t = np.linspace(0.1, 2.5, 13)
+
+    def steer(tt):
+        return steer_from_curvature(candidate_motion(a, b, tt)[4], wheelbase_m=L)
+
+    xr = quintic.evaluate(b, t)
+    rate = steer_rate_along_path(
+        x_dot_mps=quintic.evaluate(b, t, 1),
+        slope=quintic.evaluate(a, xr, 1),
+        slope_dx_per_m=quintic.evaluate(a, xr, 2),
+        slope_dx2_per_m2=quintic.evaluate(a, xr, 3),
+        wheelbase_m=L,
+    )
+    h = 1e-5
+    np.testing.assert_allclose(rate, (steer(t + h) - steer(t - h)) / (2 * h), rtol=1e-6, atol=1e-9)
+    assert np.abs(rate).max() > 0.5  # steep enough for the rate limit of the paper scenario to matter
 
 
 @pytest.fixture

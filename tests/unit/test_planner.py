@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from controller.config import PlannerConfig, VehicleConfig
-from controller.domain.bicycle import Limits
+from controller.domain.bicycle import Limits, steer_rate_along_path
 from controller.domain.state import Neighbour, VehicleState
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
@@ -24,7 +24,7 @@ FREE = dataclasses.replace(SMALL, xt_end_speed="free")
 V_DES = 26.4
 RAMP_START = VehicleState(x_m=40.0, y_m=-3.5, heading_rad=0.0, speed_mps=22.0)
 MIDWAY = VehicleState(x_m=70.0, y_m=-2.1, heading_rad=0.035, speed_mps=23.0, accel_mps2=0.6, steer_rad=-0.002)
-KINEMATIC = [REASONS.index(r) for r in ("speed", "accel", "curvature", "lat_accel")]
+KINEMATIC = [REASONS.index(r) for r in ("speed", "accel", "curvature", "lat_accel", "steer_rate")]
 
 
 def _nb(vid, lane, x, y, v, *, h=0.0, a=0.0, length=4.5):
@@ -116,20 +116,33 @@ def test_sampled_candidates_can_be_driven(cfg, start):
 def test_feasible_candidates_respect_the_limits_when_sampled_densely():
     """The check runs at ``risk_samples`` times; between them a feasible candidate exceeds no
     limit by more than 0.1 % of it (measured: 0.04 % for acceleration at 50 samples)."""
-    limits = Limits.from_config(VEH).bounds()
+    rate_limit = 0.05  # rad/s: binds on some candidates of these starts (asserted below)
+    bitten = 0
+    limits = Limits.from_config(VEH, max_steer_rate_radps=rate_limit).bounds()
     for cfg in (PlannerConfig(), dataclasses.replace(PlannerConfig(), xt_end_speed="free")):
-        planner = ArrowClusterPlanner(cfg, VEH)
+        planner = ArrowClusterPlanner(cfg, VEH, max_steer_rate_radps=rate_limit)
         for start in (RAMP_START, MIDWAY, dataclasses.replace(RAMP_START, speed_mps=8.0)):
             plan = planner.plan(start, **_kwargs(x_limit_m=math.inf, v_end_mps=min(24.0, start.speed_mps + 3)))
             c = plan.candidates
-            assert c.feasible.mean() > 0.8
+            assert c.feasible.mean() > 0.4
+            bitten += plan.reasons["steer_rate"]
             for i in np.flatnonzero(c.feasible):
                 t = np.linspace(0.0, c.t_end_s[i], 1001)
-                _, _, v, acc, kappa = candidate_motion(c.yx_coeffs[c.m[i]], c.xt_coeffs[i], t)
-                for name, val in (("speed", v), ("accel", acc), ("curvature", kappa), ("lat_accel", v * v * kappa)):
+                a, b = c.yx_coeffs[c.m[i]], c.xt_coeffs[i]
+                xr, _, v, acc, kappa = candidate_motion(a, b, t)
+                rate = steer_rate_along_path(
+                    x_dot_mps=quintic.evaluate(b, t, 1),
+                    slope=quintic.evaluate(a, xr, 1),
+                    slope_dx_per_m=quintic.evaluate(a, xr, 2),
+                    slope_dx2_per_m2=quintic.evaluate(a, xr, 3),
+                    wheelbase_m=VEH.wheelbase_m,
+                )
+                motion = (("speed", v), ("accel", acc), ("curvature", kappa), ("lat_accel", v * v * kappa))
+                for name, val in (*motion, ("steer_rate", rate)):
                     lo, hi = limits[name]
                     slack = 1e-3 * max(abs(lo), abs(hi))
                     assert lo - slack <= val.min() and val.max() <= hi + slack, (name, i)
+    assert bitten > 0
 
 
 def test_an_undrivable_start_gets_the_printed_grid_and_no_plan():
@@ -522,6 +535,7 @@ SCENES = {
         "ramp_end_crossing",
         "free_end_speed",
         "short_cluster",
+        "steer_rate",
     ],
 )
 def test_vectorised_matches_reference_loop(scene, dtype, variant):
@@ -535,7 +549,10 @@ def test_vectorised_matches_reference_loop(scene, dtype, variant):
         "ramp_end_crossing": SMALL,
         "free_end_speed": FREE,
         "short_cluster": dataclasses.replace(SMALL, d_min_m=5.0, d_max_m=45.0, t_max_s=6.0, v_end_band_mps=5.0),
+        "steer_rate": SMALL,
     }[variant]
+    # 0.02 rad/s: the short lane changes at 22 m/s steer faster, so the rate check decides some candidates
+    rate = {"max_steer_rate_radps": 0.02 if variant == "steer_rate" else math.inf}
     start, obstacles = SCENES[scene]
     if variant == "const_accel":
         obstacles = tuple(
@@ -546,15 +563,17 @@ def test_vectorised_matches_reference_loop(scene, dtype, variant):
         kw.update(x_limit_m=start.x_m + 70.0, clear_y_m=-0.75, v_end_mps=start.speed_mps)
     if variant == "short_cluster":  # as the proposed method plans it (v_end: the start speed + the band)
         kw.update(v_end_mps=start.speed_mps + cfg.v_end_band_mps)
-    vec = ArrowClusterPlanner(cfg, VEH, sample_dtype=dtype).plan(start, **kw)
+    vec = ArrowClusterPlanner(cfg, VEH, sample_dtype=dtype, **rate).plan(start, **kw)
     vc = vec.candidates
     # stage 1 (sampling) on its own; the later stages on the candidates the planner sampled, so
     # that rounding in the band arithmetic is not amplified by a near-zero risk distance
-    sampled = plan_reference(cfg, VEH, start, **kw).candidates
+    sampled = plan_reference(cfg, VEH, start, **kw, **rate).candidates
     for name in ("x_end_m", "t_end_s"):
         np.testing.assert_allclose(getattr(vc, name), getattr(sampled, name), rtol=1e-9, atol=1e-12, err_msg=name)
     M, N = vc.shape
-    ref = plan_reference(cfg, VEH, start, **kw, samples=(vc.x_end_m[::N].copy(), vc.t_end_s.reshape(M, N).copy()))
+    ref = plan_reference(
+        cfg, VEH, start, **kw, **rate, samples=(vc.x_end_m[::N].copy(), vc.t_end_s.reshape(M, N).copy())
+    )
     np.testing.assert_array_equal(vc.reason, ref.candidates.reason)
     assert vec.reasons == ref.reasons
     assert vec.chosen == ref.chosen and vec.ok == ref.ok
@@ -703,7 +722,7 @@ def test_skipping_the_traffic_stage_when_nothing_is_drivable_decides_the_same(sc
     full, lean = planner.plan(start, **kw), planner.plan(start, **kw, score_undrivable=False)
     np.testing.assert_array_equal(lean.candidates.reason, full.candidates.reason)
     assert (lean.ok, lean.chosen, lean.reasons) == (full.ok, full.chosen, full.reasons)
-    kinematic = np.isin(full.candidates.reason, [REASONS.index(r) for r in REASONS[1:6]])
+    kinematic = np.isin(full.candidates.reason, [REASONS.index(r) for r in REASONS[1:-1]])
     if kinematic.all() and obstacles:
         assert np.isnan(lean.candidates.U_risk).all()
     else:
