@@ -107,7 +107,7 @@ def first_plan_bound_stats(sweep_dir: str, method: str = "proposed") -> dict[str
     manifest = json.loads((root / "manifest.json").read_text())
     sc = load_scenario(Path(manifest["scenario_file"]), manifest.get("overrides", []))
     road = road_for(sc)
-    planner = ArrowClusterPlanner(sc.planner, sc.vehicle)
+    planner = ArrowClusterPlanner(sc.planner, sc.vehicle, max_steer_rate_radps=sc.tracking.max_steer_rate_radps)
     runs = pd.read_parquet(root / "runs.parquet")
     runs = runs[(runs["method"] == method) & (runs["status"] == "ok")]
     kw = dict(

@@ -286,7 +286,8 @@ class ArrowClusterPlanner:
         flat = self._y_mk.reshape(-1)
         self._q_buf, self._r_buf, self._t_buf = (flat[i * E : (i + 1) * E].reshape(K, M, N) for i in range(3))
         self._w_buf = flat[3 * E : 4 * E].reshape(K, M, N) if self._rate else self._t_buf
-        self._neg_tv = flat[: kx * C].reshape(kx, M, N)  # -s_x t_gap v_AV (after the motion stage)
+        # -s_x t_gap v_AV (after the motion stage); its own buffer when the post rows outnumber the spare
+        self._neg_tv = flat[: kx * C].reshape(kx, M, N) if kx * C <= flat.size else np.empty((kx, M, N), dtype=dt)
         self._ys = np.empty((kx, M, N), dtype=dt)  # y~, post rows = y_target
         self._pred_t = np.empty((kx, M, N))  # prediction times t_k = T s_k, then T + tau_p (predict())
         self._pred_t32 = np.empty((kx, M, N), dtype=dt)  # the same for obstacles moving sideways

@@ -93,9 +93,10 @@ def test_commit_keeps_the_path_when_no_way_back_is_safe(tmp_path):
     """Half in the main lane, the plan turned unsafe and no way back was left: the AV keeps its
     path and brakes instead of stopping across the lane line past the ramp end (which it did
     before the commit phase)."""
-    # the combined stress (FV braking at 8 m/s^2, RV closing in) at 0 m: a run where it happens
-    # with the gap-choosing method (with the paper's method it was an imperfect-driver run at 5 m)
-    sc, s, steps, events = _run("combined", tmp_path, distance_m=0.0, seed=0)
+    # the combined stress (FV braking at 8 m/s^2, RV closing in) at -5 m: a run where it happens
+    # with the gap-choosing method and the steering-rate check (before that check it was the run
+    # at 0 m; with the paper's method an imperfect-driver run at 5 m)
+    sc, s, steps, events = _run("combined", tmp_path, distance_m=-5.0, seed=0)
     assert "commit" in set(events["kind"]) and s["commits"] >= 1
     assert s["merged"] is True and s["end_reason"] == "road_end"
     _safe(s)

@@ -531,6 +531,7 @@ SCENES = {
         "no_lateral_weight",
         "no_longitudinal_weight",
         "one_candidate",
+        "long_post_horizon",
         "no_post_horizon",
         "ramp_end_crossing",
         "free_end_speed",
@@ -545,6 +546,7 @@ def test_vectorised_matches_reference_loop(scene, dtype, variant):
         "no_lateral_weight": dataclasses.replace(SMALL, p1=0.0),
         "no_longitudinal_weight": dataclasses.replace(SMALL, p2=0.0),
         "one_candidate": dataclasses.replace(SMALL, num_d=1, num_t=1, risk_samples=2),
+        "long_post_horizon": dataclasses.replace(SMALL, risk_samples=2, post_samples=12),  # more post rows than samples
         "no_post_horizon": dataclasses.replace(SMALL, post_horizon_s=0.0),
         "ramp_end_crossing": SMALL,
         "free_end_speed": FREE,
