@@ -174,6 +174,18 @@ def candidate_motion(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> tuple[np.nd
     return xr, quintic.evaluate(a, xr), v, acc, kappa
 
 
+def candidate_steer_rate(a: np.ndarray, b: np.ndarray, t: np.ndarray, *, wheelbase_m: float) -> np.ndarray:
+    """The steering rate (rad/s, eq. 1) the candidate y(x) = ``a``, x(t) = ``b`` needs at ``t``."""
+    xr = quintic.evaluate(b, t)
+    return steer_rate_along_path(
+        x_dot_mps=quintic.evaluate(b, t, 1),
+        slope=quintic.evaluate(a, xr, 1),
+        slope_dx_per_m=quintic.evaluate(a, xr, 2),
+        slope_dx2_per_m2=quintic.evaluate(a, xr, 3),
+        wheelbase_m=wheelbase_m,
+    )
+
+
 def arc_length(a: np.ndarray, x_e: float, grid: ClusterGrid) -> float:
     """int_0^x_e sqrt(1 + y'(x)^2) dx by Gauss-Legendre quadrature on x = x_e u."""
     slope = quintic.evaluate(a, x_e * grid.arc_u, 1)
@@ -243,13 +255,7 @@ def plan_reference(
             u_xt = sum(w * i for w, i in zip(w_xt, i_xt))
             t = T * grid.s
             xr, y, v, acc, kappa = candidate_motion(a, b, t)
-            rate = steer_rate_along_path(
-                x_dot_mps=quintic.evaluate(b, t, 1),
-                slope=quintic.evaluate(a, xr, 1),
-                slope_dx_per_m=quintic.evaluate(a, xr, 2),
-                slope_dx2_per_m2=quintic.evaluate(a, xr, 3),
-                wheelbase_m=L,
-            )
+            rate = candidate_steer_rate(a, b, t, wheelbase_m=L)
             u_risk, hit = 0.0, False  # 3. score risk (eq. 11) and 4. the collision rule
             if obstacles:
                 pred = predict(obstacles, t, model=planner.prediction)

@@ -11,14 +11,13 @@ from controller.domain.bicycle import (
     Limits,
     curvature_from_steer,
     steer_from_curvature,
-    steer_rate_along_path,
     step,
     xt_start,
     yx_start,
 )
 from controller.domain.state import VehicleState
 from controller.planning import quintic
-from tests.oracles.planner_reference import candidate_motion
+from tests.oracles.planner_reference import candidate_motion, candidate_steer_rate
 
 L = 2.7
 
@@ -134,14 +133,7 @@ def test_steer_rate_is_the_time_derivative_of_the_steering_a_path_needs():
     def steer(tt):
         return steer_from_curvature(candidate_motion(a, b, tt)[4], wheelbase_m=L)
 
-    xr = quintic.evaluate(b, t)
-    rate = steer_rate_along_path(
-        x_dot_mps=quintic.evaluate(b, t, 1),
-        slope=quintic.evaluate(a, xr, 1),
-        slope_dx_per_m=quintic.evaluate(a, xr, 2),
-        slope_dx2_per_m2=quintic.evaluate(a, xr, 3),
-        wheelbase_m=L,
-    )
+    rate = candidate_steer_rate(a, b, t, wheelbase_m=L)
     h = 1e-5
     np.testing.assert_allclose(rate, (steer(t + h) - steer(t - h)) / (2 * h), rtol=1e-6, atol=1e-9)
     assert np.abs(rate).max() > 0.5  # steep enough for the rate limit of the paper scenario to matter

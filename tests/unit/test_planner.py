@@ -10,13 +10,13 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from controller.config import PlannerConfig, VehicleConfig
-from controller.domain.bicycle import Limits, steer_rate_along_path
+from controller.domain.bicycle import Limits
 from controller.domain.state import Neighbour, VehicleState
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
 from controller.planning.arrow_cluster import REASONS, ArrowClusterPlanner, QuinticTrajectory
 from controller.planning.plan import ClusterGrid, paper_grid
-from tests.oracles.planner_reference import candidate_motion, end_distance_limit, plan_reference
+from tests.oracles.planner_reference import candidate_motion, candidate_steer_rate, end_distance_limit, plan_reference
 
 VEH = VehicleConfig()
 SMALL = dataclasses.replace(PlannerConfig(), num_d=7, num_t=6, risk_samples=25, post_samples=4)
@@ -130,13 +130,7 @@ def test_feasible_candidates_respect_the_limits_when_sampled_densely():
                 t = np.linspace(0.0, c.t_end_s[i], 1001)
                 a, b = c.yx_coeffs[c.m[i]], c.xt_coeffs[i]
                 xr, _, v, acc, kappa = candidate_motion(a, b, t)
-                rate = steer_rate_along_path(
-                    x_dot_mps=quintic.evaluate(b, t, 1),
-                    slope=quintic.evaluate(a, xr, 1),
-                    slope_dx_per_m=quintic.evaluate(a, xr, 2),
-                    slope_dx2_per_m2=quintic.evaluate(a, xr, 3),
-                    wheelbase_m=VEH.wheelbase_m,
-                )
+                rate = candidate_steer_rate(a, b, t, wheelbase_m=VEH.wheelbase_m)
                 motion = (("speed", v), ("accel", acc), ("curvature", kappa), ("lat_accel", v * v * kappa))
                 for name, val in (*motion, ("steer_rate", rate)):
                     lo, hi = limits[name]
