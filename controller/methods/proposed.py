@@ -231,8 +231,8 @@ class ProposedMethod(Method):
 
     def _gap_open(self) -> bool:
         """Whether to look for a plan now: a lane change begun now fits the chosen gap
-        (:meth:`GapRules.can_start`), or no gap is feasible, or the ramp end is near (the
-        planner alone judges then)."""
+        (the start rule of :func:`controller.planning.decision.evaluate_gaps`), or no gap is
+        feasible, or the ramp end is near (the planner alone judges then)."""
         assert self.gap is not None and self.state is not None  # chosen this step
         near_end = self._ramp_room_m() <= self.sc.decision.mandatory_distance_m
         return near_end or not self.gap.feasible or self.gap.ready_s == 0.0

@@ -44,6 +44,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+import numpy as np
+from numpy.typing import NDArray
+
 from controller.config import DecisionConfig, IDMConfig, Scenario
 from controller.domain.idm import idm_accel, stop_cap_accel
 from controller.domain.road import RoadGeometry
@@ -305,61 +308,6 @@ class GapRules:
         lane change may begin that long before the AV is inside its gap."""
         return _MIN_JERK_OVERLAP * self.lane_change_time_s
 
-    def can_start(
-        self,
-        x_m: float,
-        speed_mps: float,
-        t_s: float,
-        *,
-        leader: Car | None,
-        follower: Car | None,
-        slot_speed_mps: float,
-    ) -> bool:
-        """Whether a lane change begun at ``t_s`` from (``x_m``, ``speed_mps``) fits the gap, early
-        enough to clear the ramp lane before it ends.
-
-        The lane change is the shortest the lateral-acceleration limit allows (a
-        minimum-jerk ``lane_change_time_s``); the AV's speed goes linearly to the gap's, within
-        the planner's end-speed band of its own, over it and stays there. The AV must keep the
-        planner's gap rule to both when its body reaches the main lane, and when the check
-        ends: ``post_horizon_s`` after the lane change for a follower at constant speed, or once
-        a follower predicted as a driver (it reacts ``follower_reaction_s`` after the AV's
-        centre is in its lane, half-way) has braked to the AV's speed.
-        """
-        if x_m > self.last_start_x_m(speed_mps):
-            return False
-        band, duration = self.end_speed_band_mps, self.lane_change_time_s
-        v_end = min(max(slot_speed_mps, speed_mps - band), speed_mps + band)
-
-        def state(tau: float) -> tuple[float, float, float]:
-            """(t, x, v) ``tau`` after the start."""
-            ramp = min(tau, duration)
-            x = x_m + speed_mps * ramp + 0.5 * (v_end - speed_mps) * ramp * ramp / duration
-            return t_s + tau, x + v_end * (tau - ramp), speed_mps + (v_end - speed_mps) * ramp / duration
-
-        checks = [state(_MIN_JERK_OVERLAP * duration)]
-        if follower is None or self.follower_reaction_s is None:
-            checks.append(state(duration + self.post_horizon_s))
-        else:
-            t_react = 0.5 * duration + self.follower_reaction_s
-            t_match = t_react + max(0.0, follower.speed_at(t_s + t_react) - v_end) / self.follower_decel_mps2
-            checks.append(state(max(t_match, duration)))
-            follower = follower.reacting(t_s + t_react, v_end, self.follower_decel_mps2)
-        return all(self._fits(t, x, v, leader, follower) for t, x, v in checks)
-
-    def _fits(self, t_s: float, x_m: float, speed_mps: float, leader: Car | None, follower: Car | None) -> bool:
-        """The planner's gap rule at one instant: bumper to bumper at least ``safety_gap_m`` plus
-        ``safety_time_gap_s`` times the speed of the one behind."""
-        if follower is not None:
-            rear_room = x_m - self.length_m - follower.at(t_s)
-            if rear_room < self.safety_gap_m + self.safety_time_gap_s * follower.speed_at(t_s):
-                return False
-        if leader is not None:
-            front_room = leader.at(t_s) - leader.length_m - x_m
-            if front_room < self.safety_gap_m + self.safety_time_gap_s * speed_mps:
-                return False
-        return True
-
     def last_start_x_m(self, speed_mps: float) -> float:
         """The last front-bumper x from which a lane change at ``speed_mps`` still clears the ramp lane."""
         length = max(self.min_lane_change_m, self.lane_change_time_s * speed_mps)
@@ -447,58 +395,270 @@ def ramp_leader_accel(rules: GapRules, x: float, v: float, t: float, ramp_leader
     )
 
 
-def rollout_gap(
-    rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, leader: Car | None, follower: Car | None
-) -> GapOption:
-    """Roll the AV out toward the gap between ``leader`` and ``follower`` (see the module docstring)."""
-    v_des, h, n = rules.desired_speed_mps, rules.step_s, max(1, round(rules.horizon_s / rules.step_s))
-    slot_speed = v_des if leader is None else min(leader.speed_mps, v_des)
-    x, v, cost, ready, first = x_m, speed_mps, 0.0, math.inf, math.nan
-    for k in range(n):
-        t = k * h
-        if ready == math.inf and rules.can_start(
-            x,
-            v,
-            t,
-            leader=leader,
-            follower=follower,
-            slot_speed_mps=slot_speed if leader is None else min(leader.speed_at(t), v_des),
-        ):
-            ready = t
-        on_ramp = ready == math.inf
-        a = adapt_accel(rules, x_m=x, speed_mps=v, t_s=t, leader=leader, on_ramp=on_ramp)
-        if on_ramp:  # and so does the ramp-lane leader
-            a = max(min(a, ramp_leader_accel(rules, x, v, t, ramp_leader)), -rules.max_decel_mps2)
-        if k == 0:
-            first = a
-        v_new = min(max(v + a * h, 0.0), v_des)
-        cost += (1.0 - 0.5 * (v + v_new) / v_des) * h
-        if not on_ramp and follower is not None:  # it slows to the AV's speed behind it
-            cost += max(0.0, follower.speed_at(t) - 0.5 * (v + v_new)) / v_des * h
-        x += 0.5 * (v + v_new) * h
-        v = v_new
-    feasible = ready < math.inf
-    return GapOption(
-        leader=leader,
-        follower=follower,
-        feasible=feasible,
-        ready_s=ready,
-        cost_s=cost if feasible else math.inf,
-        accel_mps2=first,
-        slot_speed_mps=slot_speed,
+# -- the rollouts, every gap at once ------------------------------------------------------
+# Every gap's rollout is the same recursion over the same time steps; only the AV's state and the
+# gap's two cars differ. So each step runs once on arrays over the gaps, and the cars' own motion
+# (independent of the AV) is evaluated for every step at once beforehand. Every array expression
+# below is the scalar one of the reference (tests/oracles/gap_reference.py) with the same operands
+# in the same order, so the options are the same bit for bit (tests/unit/test_gap_rollouts.py);
+# powers go through Python's float power because numpy's SIMD power differs in the last bit.
+Floats = NDArray[np.float64]
+Bools = NDArray[np.bool_]
+_ABSENT = Car("", 0.0, 0.0, 0.0)  # stands in for a missing leader or follower (masked out)
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays
+class CarColumns:
+    """The fields of one :class:`Car` per gap (the last axis), with ``present`` False where the
+    gap has none; :meth:`state` is :meth:`Car.at` and :meth:`Car.speed_at` on arrays."""
+
+    present: Bools
+    x_m: Floats
+    speed_mps: Floats
+    length_m: Floats
+    accel_mps2: Floats
+    speed_cap_mps: Floats
+    react_at_s: Floats
+    react_speed_mps: Floats
+    react_decel_mps2: Floats
+
+    @classmethod
+    def of(cls, cars: Sequence[Car | None]) -> CarColumns:
+        rows = [_ABSENT if c is None else c for c in cars]
+        fields = (
+            "x_m",
+            "speed_mps",
+            "length_m",
+            "accel_mps2",
+            "speed_cap_mps",
+            "react_at_s",
+            "react_speed_mps",
+            "react_decel_mps2",
+        )
+        cols = {f: np.array([getattr(c, f) for c in rows], dtype=float) for f in fields}
+        return cls(present=np.array([c is not None for c in cars], dtype=bool), **cols)
+
+    def free(self, t_s: Floats) -> tuple[Floats, Floats]:
+        """(front bumper, speed) ``t_s`` from now before any reaction (:meth:`Car._free`)."""
+        a, v = self.accel_mps2, self.speed_mps
+        cap = np.maximum(self.speed_cap_mps, v)
+        moving = a > 0.0
+        a = np.where(moving, a, 1.0)  # the branch it guards is not taken
+        t_cap = (cap - v) / a
+        before = t_s <= t_cap
+        x_acc = self.x_m + v * t_s + 0.5 * a * t_s * t_s
+        x_cap = self.x_m + v * t_cap + 0.5 * a * t_cap * t_cap + cap * (t_s - t_cap)
+        x = np.where(moving, np.where(before, x_acc, x_cap), self.x_m + v * t_s)
+        speed = np.where(moving, np.where(before, v + a * t_s, cap), v)
+        return x, speed
+
+    def state(self, t_s: Floats) -> tuple[Floats, Floats]:
+        """(front bumper, speed) ``t_s`` from now (:meth:`Car._state`)."""
+        x, v = self.free(t_s)
+        later = t_s > self.react_at_s
+        if not later.any():
+            return x, v
+        x_r, v_r = self.free(self.react_at_s)
+        xb, vb = _braked(x_r, v_r, self.react_at_s, self.react_speed_mps, self.react_decel_mps2, t_s)
+        return np.where(later, xb, x), np.where(later, vb, v)
+
+
+def _braked(
+    x_r: Floats, v_r: Floats, react_at_s: Floats | float, speed_mps: Floats, decel_mps2: Floats | float, t_s: Floats
+) -> tuple[Floats, Floats]:
+    """A car at (``x_r``, ``v_r``) at ``react_at_s`` that brakes down to ``speed_mps``: its state at
+    ``t_s`` > ``react_at_s`` (the reaction branch of :meth:`Car._state`)."""
+    braking = np.maximum(0.0, v_r - speed_mps) / decel_mps2
+    tb = np.minimum(t_s - react_at_s, braking)
+    x = x_r + v_r * tb - 0.5 * decel_mps2 * tb * tb
+    v = v_r - decel_mps2 * tb
+    return x + v * (t_s - react_at_s - tb), v
+
+
+def _powers(base: Floats, exponent: float) -> Floats:
+    return np.array([b**exponent for b in base.tolist()])
+
+
+def _last_start_x_m(rules: GapRules, speed_mps: Floats) -> Floats:
+    """:meth:`GapRules.last_start_x_m` per gap."""
+    length = np.maximum(rules.min_lane_change_m, rules.lane_change_time_s * speed_mps)
+    return rules.clear_x_m - rules.clear_fraction * length
+
+
+def adapt_accel_arrays(
+    rules: GapRules, x_m: Floats, speed_mps: Floats, leader: tuple[Floats, Floats], lead: CarColumns, on_ramp: Bools
+) -> Floats:
+    """:func:`adapt_accel` per gap: ``leader`` is (front bumper, speed) of each gap's leader now."""
+    v_des = rules.desired_speed_mps
+    lx, lv = leader
+    edge = lx - lead.length_m - rules.safety_gap_m - rules.safety_time_gap_s * speed_mps
+    e = edge - rules.margin_m - x_m
+    v_lead = np.minimum(lv, v_des)
+    ae = np.abs(e)
+    v_ref = v_lead + np.copysign(
+        np.minimum(ae / rules.position_time_s, np.sqrt(2.0 * rules.approach_decel_mps2 * ae)), e
     )
+    room = 0.5 * (_last_start_x_m(rules, speed_mps) - x_m)
+    behind = on_ramp & (e < 0.0) & (room > 0.0)
+    v_ref = np.where(behind, np.maximum(v_ref, v_lead * room / (room - e)), v_ref)
+    v_ref = np.where(lead.present, np.minimum(np.maximum(v_ref, 0.0), v_des), v_des)
+    a = (v_ref - speed_mps) / max(0.25 * rules.position_time_s, rules.step_s)
+    a = np.minimum(np.maximum(a, -rules.decel_mps2), rules.accel_mps2)
+    v_cap = np.sqrt(2.0 * rules.stop_decel_mps2 * np.maximum(rules.stop_x_m - x_m, 0.0))
+    cap = (v_cap - speed_mps) / rules.step_s
+    return np.where(on_ramp, np.maximum(np.minimum(a, cap), -rules.max_decel_mps2), a)
+
+
+def _idm_arrays(idm: IDMConfig, v_des: float, speed_mps: Floats, gap_m: Floats, leader_speed_mps: float) -> Floats:
+    """:func:`controller.domain.idm.idm_accel` behind one leader, per gap."""
+    free = 1.0 - _powers(np.maximum(speed_mps, 0.0) / max(v_des, 0.1), idm.delta)
+    dv = speed_mps - leader_speed_mps
+    s_star = idm.min_gap_m + np.maximum(
+        0.0,
+        speed_mps * idm.time_headway_s
+        + speed_mps * dv / (2.0 * math.sqrt(idm.max_accel_mps2 * idm.comfort_decel_mps2)),
+    )
+    return idm.max_accel_mps2 * (free - _powers(s_star / np.maximum(gap_m, 0.1), 2.0))
+
+
+def _lane_change(
+    x_m: Floats, speed_mps: Floats, v_end_mps: Floats, tau_s: Floats | float, duration_s: float
+) -> tuple[Floats, Floats]:
+    """(x, v) ``tau_s`` after a lane change begun at (``x_m``, ``speed_mps``): the speed goes
+    linearly to ``v_end_mps`` over ``duration_s`` and stays there."""
+    ramp = np.minimum(tau_s, duration_s)
+    x = x_m + speed_mps * ramp + 0.5 * (v_end_mps - speed_mps) * ramp * ramp / duration_s
+    return x + v_end_mps * (tau_s - ramp), speed_mps + (v_end_mps - speed_mps) * ramp / duration_s
+
+
+def _fits(
+    rules: GapRules,
+    x_m: Floats,
+    speed_mps: Floats,
+    lead: CarColumns,
+    leader_x_m: Floats,
+    foll: CarColumns,
+    follower: tuple[Floats, Floats],
+) -> Bools:
+    """The planner's gap rule at one instant per gap: bumper to bumper at least ``safety_gap_m``
+    plus ``safety_time_gap_s`` times the speed of the one behind."""
+    fx, fv = follower
+    rear_room = x_m - rules.length_m - fx
+    bad = foll.present & (rear_room < rules.safety_gap_m + rules.safety_time_gap_s * fv)
+    front_room = leader_x_m - lead.length_m - x_m
+    bad |= lead.present & (front_room < rules.safety_gap_m + rules.safety_time_gap_s * speed_mps)
+    return ~bad
 
 
 def evaluate_gaps(
     rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, main: Sequence[Car]
 ) -> list[GapOption]:
-    """Every gap of the main lane ``main`` (any order): ahead of all, then behind each vehicle."""
+    """Every gap of the main lane ``main`` (any order), ahead of all, then behind each vehicle,
+    rolled out over ``horizon_s`` at ``step_s`` with the law by which the AV adapts its speed to
+    it (:func:`adapt_accel`; in the ramp lane also behind ``ramp_leader``, :func:`ramp_leader_accel`).
+
+    A gap is ready at the first step from which a lane change fits it: the shortest one the
+    lateral-acceleration limit allows (a minimum-jerk ``lane_change_time_s``), begun before
+    :meth:`GapRules.last_start_x_m`, the AV's speed going linearly to the gap's (within the
+    planner's end-speed band of its own) over it; the AV keeps the planner's gap rule to both
+    cars when its body reaches the main lane, and when the check ends: ``post_horizon_s`` after
+    the lane change for a follower at constant speed, or once a follower predicted as a driver
+    (it reacts ``follower_reaction_s`` after the AV's centre is in its lane, half-way) has
+    braked to the AV's speed. From then on the AV is in the main lane: no ramp caps, and the
+    follower's time lost behind it counts in the cost.
+    """
     cars = sorted(main, key=lambda c: c.x_m, reverse=True)
-    bounds: list[Car | None] = [None, *cars, None]
+    leaders: list[Car | None] = [None, *cars]
+    followers: list[Car | None] = [*cars, None]
+    with np.errstate(all="ignore"):  # the masked-out branches of absent cars and of np.where
+        ready, cost, first = _rollouts(rules, x_m, speed_mps, ramp_leader, leaders, followers)
+    v_des = rules.desired_speed_mps
     return [
-        rollout_gap(rules, x_m=x_m, speed_mps=speed_mps, ramp_leader=ramp_leader, leader=lead, follower=foll)
-        for lead, foll in zip(bounds[:-1], bounds[1:], strict=True)
+        GapOption(
+            leader=lead,
+            follower=foll,
+            feasible=r < math.inf,
+            ready_s=r,
+            cost_s=c if r < math.inf else math.inf,
+            accel_mps2=a,
+            slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
+        )
+        for lead, foll, r, c, a in zip(leaders, followers, ready, cost, first, strict=True)
     ]
+
+
+def _rollouts(
+    rules: GapRules,
+    x_m: float,
+    speed_mps: float,
+    ramp_leader: Car | None,
+    leaders: list[Car | None],
+    followers: list[Car | None],
+) -> tuple[list[float], list[float], list[float]]:
+    """(ready time, cost, first acceleration) per gap."""
+    v_des, h, n = rules.desired_speed_mps, rules.step_s, max(1, round(rules.horizon_s / rules.step_s))
+    lead, foll = CarColumns.of(leaders), CarColumns.of(followers)
+    times = (np.arange(n) * h)[:, None]  # (step, 1): k h, as the scalar loop's t
+    duration, band, reaction = rules.lane_change_time_s, rules.end_speed_band_mps, rules.follower_reaction_s
+    tau_in = _MIN_JERK_OVERLAP * duration  # the body reaches the main lane
+    tau_end = duration + rules.post_horizon_s  # the check's end with a follower at constant speed
+    # the cars' own motion at every step's instants (step, gap)
+    lead_now, lead_in = lead.state(times), lead.state(times + tau_in)
+    foll_now_v = foll.state(times)[1]
+    if reaction is None:
+        foll_in, lead_end, foll_end = (
+            foll.state(times + tau_in),
+            lead.state(times + tau_end),
+            foll.state(times + tau_end),
+        )
+    else:
+        t_react = 0.5 * duration + reaction
+        foll_in = foll.free(times + tau_in)  # the reacting follower before its reaction
+        foll_react_v = foll.state(times + t_react)[1]
+        foll_r = foll.free(times + t_react)
+    if ramp_leader is not None:
+        rl_x, rl_v = (c[:, 0] for c in CarColumns.of([ramp_leader]).state(times))
+        rl_rear = rl_x - ramp_leader.length_m
+    g = len(leaders)
+    x, v = np.full(g, x_m), np.full(g, speed_mps)
+    cost, ready, first = np.zeros(g), np.full(g, math.inf), np.zeros(g)
+    for k in range(n):
+        t = k * h
+        start = (ready == math.inf) & ~(x > _last_start_x_m(rules, v))
+        if start.any():
+            slot = np.where(lead.present, np.minimum(lead_now[1][k], v_des), v_des)
+            v_end = np.minimum(np.maximum(slot, v - band), v + band)
+            x_in, v_in = _lane_change(x, v, v_end, tau_in, duration)
+            start &= _fits(rules, x_in, v_in, lead, lead_in[0][k], foll, (foll_in[0][k], foll_in[1][k]))
+            if reaction is None:
+                x_end, v_end_ = _lane_change(x, v, v_end, tau_end, duration)
+                start &= _fits(rules, x_end, v_end_, lead, lead_end[0][k], foll, (foll_end[0][k], foll_end[1][k]))
+            else:
+                t_match = t_react + np.maximum(0.0, foll_react_v[k] - v_end) / rules.follower_decel_mps2
+                tau = np.where(foll.present, np.maximum(t_match, duration), tau_end)
+                t_check = t + tau
+                x_end, v_end_ = _lane_change(x, v, v_end, tau, duration)
+                react_at, x_r, v_r = t + t_react, foll_r[0][k], foll_r[1][k]
+                fx, fv = _braked(x_r, v_r, react_at, v_end, rules.follower_decel_mps2, t_check)
+                later = t_check > react_at  # else t_check == react_at: the state at the reaction
+                braked = (np.where(later, fx, x_r), np.where(later, fv, v_r))
+                start &= _fits(rules, x_end, v_end_, lead, lead.state(t_check)[0], foll, braked)
+            ready = np.where(start, t, ready)
+        on_ramp = ready == math.inf
+        a = adapt_accel_arrays(rules, x, v, (lead_now[0][k], lead_now[1][k]), lead, on_ramp)
+        if ramp_leader is not None and on_ramp.any():
+            behind = _idm_arrays(rules.idm, v_des, v, rl_rear[k] - x, float(rl_v[k]))
+            a = np.where(on_ramp, np.maximum(np.minimum(a, behind), -rules.max_decel_mps2), a)
+        if k == 0:
+            first = a
+        v_new = np.minimum(np.maximum(v + a * h, 0.0), v_des)
+        cost = cost + (1.0 - 0.5 * (v + v_new) / v_des) * h
+        slowed = ~on_ramp & foll.present  # it slows to the AV's speed behind it
+        if slowed.any():
+            cost = np.where(slowed, cost + np.maximum(0.0, foll_now_v[k] - 0.5 * (v + v_new)) / v_des * h, cost)
+        x = x + 0.5 * (v + v_new) * h
+        v = v_new
+    return ready.tolist(), cost.tolist(), first.tolist()
 
 
 def select_gap(options: Sequence[GapOption], *, previous: str | None, rules: GapRules) -> GapOption:

@@ -18,7 +18,6 @@ from controller.planning.decision import (
     adapt_accel,
     decision_time_s,
     evaluate_gaps,
-    rollout_gap,
     select_gap,
 )
 
@@ -192,7 +191,8 @@ def test_a_slow_follower_behind_is_passed_a_fast_one_is_let_by(rules):
 
 def test_a_gap_too_small_is_infeasible_and_hysteresis_keeps_a_choice(rules):
     lead, foll = Car("l", 60.0, 24.0, 4.5), Car("f", 45.0, 24.0, 4.5)  # 10.5 m between them
-    opt = rollout_gap(rules, x_m=40.0, speed_mps=22.0, ramp_leader=None, leader=lead, follower=foll)
+    _, opt, _ = evaluate_gaps(rules, x_m=40.0, speed_mps=22.0, ramp_leader=None, main=[foll, lead])
+    assert (opt.leader, opt.follower) == (lead, foll)
     assert not opt.feasible and opt.cost_s == math.inf
     a = dataclasses.replace(opt, feasible=True, cost_s=1.0, leader=Car("a", 0, 0, 4.5))
     b = dataclasses.replace(opt, feasible=True, cost_s=1.0 - 0.5 * rules.hysteresis_s, leader=Car("b", 0, 0, 4.5))

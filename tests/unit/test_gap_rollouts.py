@@ -1,0 +1,92 @@
+"""The vectorised gap rollouts (:func:`controller.planning.decision.evaluate_gaps`) against the
+scalar reference, one gap and one step at a time (tests/oracles/gap_reference.py): the same
+options bit for bit on random scenes, under both follower models of the gap rule."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from controller.config import Scenario
+from controller.planning.decision import Car, CarColumns, GapRules, adapt_accel, adapt_accel_arrays, evaluate_gaps
+from tests.oracles import gap_reference
+
+SC = Scenario()
+
+
+@pytest.fixture(scope="module", params=["idm_follower", "constant_speed"])
+def rules(request, paper_road):
+    r = GapRules.from_scenario(SC, paper_road)
+    assert r.follower_reaction_s is not None  # the paper's prediction: followers react
+    return r if request.param == "idm_follower" else dataclasses.replace(r, follower_reaction_s=None)
+
+
+speeds = st.floats(0.0, 35.0)
+cars = st.builds(
+    Car,
+    vid=st.text("abc", min_size=1, max_size=3),
+    x_m=st.floats(-150.0, 260.0),
+    speed_mps=speeds,
+    length_m=st.floats(3.0, 12.0),
+    accel_mps2=st.one_of(st.just(0.0), st.floats(-1.0, 2.5)),
+    speed_cap_mps=st.one_of(st.just(math.inf), st.floats(10.0, 40.0)),
+    react_at_s=st.one_of(st.just(math.inf), st.floats(0.0, 8.0)),
+    react_speed_mps=speeds,
+    react_decel_mps2=st.floats(0.5, 4.0),
+)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    x=st.floats(-60.0, 185.0),
+    v=speeds,
+    ramp_leader=st.one_of(st.none(), cars),
+    main=st.lists(cars, max_size=7, unique_by=lambda c: c.x_m),
+)
+def test_vectorised_rollouts_equal_the_scalar_reference(rules, x, v, ramp_leader, main):
+    got = evaluate_gaps(rules, x_m=x, speed_mps=v, ramp_leader=ramp_leader, main=main)
+    want = gap_reference.evaluate_gaps(rules, x_m=x, speed_mps=v, ramp_leader=ramp_leader, main=main)
+    assert got == want  # every field, floats compared exactly
+
+
+def test_dense_main_lane_scenes_equal_the_reference_and_cover_every_outcome(rules):
+    """Scenes like the traffic experiment's (a main lane at 1200-1800 veh/h in sensing range, the
+    AV on the ramp, often behind a ramp-lane leader): equal, and among them gaps that are ready at
+    once, later and never, so each branch of the rollout is exercised."""
+    rng = np.random.default_rng(7)
+    outcomes = {"now": 0, "later": 0, "never": 0}
+    for _ in range(150):
+        av_x, av_v = rng.uniform(0.0, 175.0), rng.uniform(0.0, 26.0)
+        pos = av_x - 100.0 + np.cumsum(rng.uniform(12.0, 45.0, size=rng.integers(1, 9)))
+        main = [
+            Car(f"m{i}", float(p), float(rng.uniform(8.0, 30.0)), 4.5, float(max(rng.normal(0.2, 0.4), 0.0)), 27.8)
+            for i, p in enumerate(pos)
+        ]
+        lead = None if rng.random() < 0.4 else Car("r", av_x + rng.uniform(6.0, 60.0), rng.uniform(0.0, 20.0), 4.5)
+        got = evaluate_gaps(rules, x_m=av_x, speed_mps=av_v, ramp_leader=lead, main=main)
+        assert got == gap_reference.evaluate_gaps(rules, x_m=av_x, speed_mps=av_v, ramp_leader=lead, main=main)
+        for o in got:
+            outcomes["never" if not o.feasible else "now" if o.ready_s == 0.0 else "later"] += 1
+    assert min(outcomes.values()) >= 20, outcomes
+
+
+@settings(max_examples=300, deadline=None)
+@given(car=cars, t=st.lists(st.floats(0.0, 20.0), min_size=1, max_size=6))
+def test_car_columns_move_as_the_car(car, t):
+    with np.errstate(all="ignore"):  # the branches np.where does not take
+        x, v = CarColumns.of([car, None, car]).state(np.array(t)[:, None])
+    assert x[:, 0].tolist() == [car.at(s) for s in t] == x[:, 2].tolist()
+    assert v[:, 0].tolist() == [car.speed_at(s) for s in t]
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(x=st.floats(-60.0, 185.0), v=speeds, leader=st.one_of(st.none(), cars), on_ramp=st.booleans())
+def test_adapt_accel_arrays_is_adapt_accel(rules, x, v, leader, on_ramp):
+    lead = CarColumns.of([leader])
+    with np.errstate(all="ignore"):
+        now = lead.state(np.zeros(1))
+        got = adapt_accel_arrays(rules, np.array([x]), np.array([v]), now, lead, np.array([on_ramp]))
+    assert got.tolist() == [adapt_accel(rules, x_m=x, speed_mps=v, t_s=0.0, leader=leader, on_ramp=on_ramp)]
