@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -187,6 +188,18 @@ class VirtualTwin:
 
 
 # -- the gap ---------------------------------------------------------------------------------
+def _brake_to(
+    x_r: float, v_r: float, react_at_s: float, speed_mps: float, decel_mps2: float, t_s: float
+) -> tuple[float, float]:
+    """(front bumper, speed) at ``t_s`` > ``react_at_s`` of a car that was at (``x_r``, ``v_r``) at
+    ``react_at_s`` and from then on brakes at ``decel_mps2`` down to ``speed_mps`` (when faster)."""
+    braking = max(0.0, v_r - speed_mps) / decel_mps2
+    tb = min(t_s - react_at_s, braking)
+    x = x_r + v_r * tb - 0.5 * decel_mps2 * tb * tb
+    v = v_r - decel_mps2 * tb
+    return x + v * (t_s - react_at_s - tb), v
+
+
 @dataclass(frozen=True)
 class Car:
     """A vehicle on one lane, longitudinally: front bumper, speed, length; the acceleration it is
@@ -217,11 +230,7 @@ class Car:
         if t_s <= self.react_at_s:
             return self._free(t_s)
         x_r, v_r = self._free(self.react_at_s)
-        braking = max(0.0, v_r - self.react_speed_mps) / self.react_decel_mps2
-        tb = min(t_s - self.react_at_s, braking)
-        x = x_r + v_r * tb - 0.5 * self.react_decel_mps2 * tb * tb
-        v = v_r - self.react_decel_mps2 * tb
-        return x + v * (t_s - self.react_at_s - tb), v
+        return _brake_to(x_r, v_r, self.react_at_s, self.react_speed_mps, self.react_decel_mps2, t_s)
 
     def at(self, t_s: float) -> float:
         """Front bumper ``t_s`` from now."""
@@ -356,13 +365,22 @@ def adapt_accel(
     for large ones, within [0, V_des]; the acceleration tracks it with a quarter of that time
     constant (the two loops are then critically damped), within the adaptation limits.
     """
+    now = None if leader is None else (leader.at(t_s), leader.speed_at(t_s), leader.length_m)
+    return _accel_toward(rules, x_m, speed_mps, now, on_ramp)
+
+
+def _accel_toward(
+    rules: GapRules, x_m: float, speed_mps: float, leader: tuple[float, float, float] | None, on_ramp: bool
+) -> float:
+    """:func:`adapt_accel` with the leader's front bumper, speed and length at that instant."""
     v_des = rules.desired_speed_mps
     if leader is None:
         v_ref = v_des
     else:
-        edge = leader.at(t_s) - leader.length_m - rules.safety_gap_m - rules.safety_time_gap_s * speed_mps
+        lead_x, lead_v, lead_length = leader
+        edge = lead_x - lead_length - rules.safety_gap_m - rules.safety_time_gap_s * speed_mps
         e = edge - rules.margin_m - x_m
-        v_lead = min(leader.speed_at(t_s), v_des)
+        v_lead = min(lead_v, v_des)
         dv = math.copysign(min(abs(e) / rules.position_time_s, math.sqrt(2.0 * rules.approach_decel_mps2 * abs(e))), e)
         v_ref = v_lead + dv
         if on_ramp and e < 0.0:
@@ -395,14 +413,12 @@ def ramp_leader_accel(rules: GapRules, x: float, v: float, t: float, ramp_leader
     )
 
 
-# -- the rollouts, every gap at once ------------------------------------------------------
-# Every gap's rollout is the same recursion over the same time steps; only the AV's state and the
-# gap's two cars differ. So each step runs once on arrays over the gaps, and the cars' own motion
-# (independent of the AV) is evaluated for every step at once beforehand. Every array expression
-# below is the scalar one of the reference (tests/oracles/gap_reference.py) with the same operands
-# in the same order, so the options are the same bit for bit (tests/unit/test_gap_rollouts.py);
-# powers go through Python's float power because numpy's SIMD power differs in the last bit.
-Floats = NDArray[np.float64]
+# -- the rollouts ------------------------------------------------------------------------------
+# The cars' motion over a rollout does not depend on the AV: it is evaluated on arrays, every step
+# and gap at once (CarColumns, the same operations as Car's, tested bit for bit); each gap's own
+# recursion runs on floats (numpy over the ~5 gaps in sensing range costs more per step than it
+# saves: docs/performance.md, "Fleets").
+Floats = NDArray[np.floating[Any]]
 Bools = NDArray[np.bool_]
 _ABSENT = Car("", 0.0, 0.0, 0.0)  # stands in for a missing leader or follower (masked out)
 
@@ -475,190 +491,163 @@ def _braked(
     return x + v * (t_s - react_at_s - tb), v
 
 
-def _powers(base: Floats, exponent: float) -> Floats:
-    return np.array([b**exponent for b in base.tolist()])
-
-
-def _last_start_x_m(rules: GapRules, speed_mps: Floats) -> Floats:
-    """:meth:`GapRules.last_start_x_m` per gap."""
-    length = np.maximum(rules.min_lane_change_m, rules.lane_change_time_s * speed_mps)
-    return rules.clear_x_m - rules.clear_fraction * length
-
-
-def adapt_accel_arrays(
-    rules: GapRules, x_m: Floats, speed_mps: Floats, leader: tuple[Floats, Floats], lead: CarColumns, on_ramp: Bools
-) -> Floats:
-    """:func:`adapt_accel` per gap: ``leader`` is (front bumper, speed) of each gap's leader now."""
-    v_des = rules.desired_speed_mps
-    lx, lv = leader
-    edge = lx - lead.length_m - rules.safety_gap_m - rules.safety_time_gap_s * speed_mps
-    e = edge - rules.margin_m - x_m
-    v_lead = np.minimum(lv, v_des)
-    ae = np.abs(e)
-    v_ref = v_lead + np.copysign(
-        np.minimum(ae / rules.position_time_s, np.sqrt(2.0 * rules.approach_decel_mps2 * ae)), e
-    )
-    room = 0.5 * (_last_start_x_m(rules, speed_mps) - x_m)
-    behind = on_ramp & (e < 0.0) & (room > 0.0)
-    v_ref = np.where(behind, np.maximum(v_ref, v_lead * room / (room - e)), v_ref)
-    v_ref = np.where(lead.present, np.minimum(np.maximum(v_ref, 0.0), v_des), v_des)
-    a = (v_ref - speed_mps) / max(0.25 * rules.position_time_s, rules.step_s)
-    a = np.minimum(np.maximum(a, -rules.decel_mps2), rules.accel_mps2)
-    v_cap = np.sqrt(2.0 * rules.stop_decel_mps2 * np.maximum(rules.stop_x_m - x_m, 0.0))
-    cap = (v_cap - speed_mps) / rules.step_s
-    return np.where(on_ramp, np.maximum(np.minimum(a, cap), -rules.max_decel_mps2), a)
-
-
-def _idm_arrays(idm: IDMConfig, v_des: float, speed_mps: Floats, gap_m: Floats, leader_speed_mps: float) -> Floats:
-    """:func:`controller.domain.idm.idm_accel` behind one leader, per gap."""
-    free = 1.0 - _powers(np.maximum(speed_mps, 0.0) / max(v_des, 0.1), idm.delta)
-    dv = speed_mps - leader_speed_mps
-    s_star = idm.min_gap_m + np.maximum(
-        0.0,
-        speed_mps * idm.time_headway_s
-        + speed_mps * dv / (2.0 * math.sqrt(idm.max_accel_mps2 * idm.comfort_decel_mps2)),
-    )
-    return idm.max_accel_mps2 * (free - _powers(s_star / np.maximum(gap_m, 0.1), 2.0))
-
-
-def _lane_change(
-    x_m: Floats, speed_mps: Floats, v_end_mps: Floats, tau_s: Floats | float, duration_s: float
-) -> tuple[Floats, Floats]:
-    """(x, v) ``tau_s`` after a lane change begun at (``x_m``, ``speed_mps``): the speed goes
-    linearly to ``v_end_mps`` over ``duration_s`` and stays there."""
-    ramp = np.minimum(tau_s, duration_s)
-    x = x_m + speed_mps * ramp + 0.5 * (v_end_mps - speed_mps) * ramp * ramp / duration_s
-    return x + v_end_mps * (tau_s - ramp), speed_mps + (v_end_mps - speed_mps) * ramp / duration_s
-
-
-def _fits(
-    rules: GapRules,
-    x_m: Floats,
-    speed_mps: Floats,
-    lead: CarColumns,
-    leader_x_m: Floats,
-    foll: CarColumns,
-    follower: tuple[Floats, Floats],
-) -> Bools:
-    """The planner's gap rule at one instant per gap: bumper to bumper at least ``safety_gap_m``
-    plus ``safety_time_gap_s`` times the speed of the one behind."""
-    fx, fv = follower
-    rear_room = x_m - rules.length_m - fx
-    bad = foll.present & (rear_room < rules.safety_gap_m + rules.safety_time_gap_s * fv)
-    front_room = leader_x_m - lead.length_m - x_m
-    bad |= lead.present & (front_room < rules.safety_gap_m + rules.safety_time_gap_s * speed_mps)
-    return ~bad
-
-
 def evaluate_gaps(
     rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, main: Sequence[Car]
 ) -> list[GapOption]:
     """Every gap of the main lane ``main`` (any order), ahead of all, then behind each vehicle,
     rolled out over ``horizon_s`` at ``step_s`` with the law by which the AV adapts its speed to
-    it (:func:`adapt_accel`; in the ramp lane also behind ``ramp_leader``, :func:`ramp_leader_accel`).
+    it (:func:`adapt_accel`; in the ramp lane also IDM behind ``ramp_leader``, :func:`ramp_leader_accel`).
 
     A gap is ready at the first step from which a lane change fits it: the shortest one the
     lateral-acceleration limit allows (a minimum-jerk ``lane_change_time_s``), begun before
     :meth:`GapRules.last_start_x_m`, the AV's speed going linearly to the gap's (within the
-    planner's end-speed band of its own) over it; the AV keeps the planner's gap rule to both
-    cars when its body reaches the main lane, and when the check ends: ``post_horizon_s`` after
-    the lane change for a follower at constant speed, or once a follower predicted as a driver
-    (it reacts ``follower_reaction_s`` after the AV's centre is in its lane, half-way) has
-    braked to the AV's speed. From then on the AV is in the main lane: no ramp caps, and the
-    follower's time lost behind it counts in the cost.
+    planner's end-speed band of its own) over it and staying there; the AV keeps the planner's
+    gap rule (bumper to bumper ``safety_gap_m`` plus ``safety_time_gap_s`` times the speed of the
+    one behind) to both cars when its body reaches the main lane, and when the check ends:
+    ``post_horizon_s`` after the lane change for a follower at constant speed, or once a
+    follower predicted as a driver (it reacts ``follower_reaction_s`` after the AV's centre is in
+    its lane, half-way) has braked to the AV's speed. From then on the AV is in the main lane: no
+    ramp caps, and the follower's time lost behind it counts in the cost.
+
+    The cars' own motion does not depend on the AV, so it is evaluated for every step and gap at
+    once (:class:`CarColumns`); each gap's recursion then runs on plain floats, with the same
+    operations in the same order as the step-by-step reference (tests/oracles/gap_reference.py),
+    whose options it returns bit for bit. A gap is left as soon as the AV is beyond the last start
+    point of the shortest lane change at any speed: it can never be ready, so it is infeasible
+    whatever the rest of its rollout (only its first acceleration is used).
     """
     cars = sorted(main, key=lambda c: c.x_m, reverse=True)
     leaders: list[Car | None] = [None, *cars]
     followers: list[Car | None] = [*cars, None]
-    with np.errstate(all="ignore"):  # the masked-out branches of absent cars and of np.where
-        ready, cost, first = _rollouts(rules, x_m, speed_mps, ramp_leader, leaders, followers)
+    paths = _CarPaths(rules, leaders, followers, ramp_leader)
     v_des = rules.desired_speed_mps
-    return [
-        GapOption(
-            leader=lead,
-            follower=foll,
-            feasible=r < math.inf,
-            ready_s=r,
-            cost_s=c if r < math.inf else math.inf,
-            accel_mps2=a,
-            slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
+    options = []
+    for g, (lead, foll) in enumerate(zip(leaders, followers, strict=True)):
+        ready, cost, first = _rollout(rules, paths, g, x_m, speed_mps, lead, foll)
+        options.append(
+            GapOption(
+                leader=lead,
+                follower=foll,
+                feasible=ready < math.inf,
+                ready_s=ready,
+                cost_s=cost if ready < math.inf else math.inf,
+                accel_mps2=first,
+                slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
+            )
         )
-        for lead, foll, r, c, a in zip(leaders, followers, ready, cost, first, strict=True)
-    ]
+    return options
 
 
-def _rollouts(
-    rules: GapRules,
-    x_m: float,
-    speed_mps: float,
-    ramp_leader: Car | None,
-    leaders: list[Car | None],
-    followers: list[Car | None],
-) -> tuple[list[float], list[float], list[float]]:
-    """(ready time, cost, first acceleration) per gap."""
+class _CarPaths:
+    """Each gap's leader and follower (and the ramp-lane leader) at the instants a rollout reads,
+    for every step k (t = k step_s), as lists [gap][k]."""
+
+    def __init__(
+        self, rules: GapRules, leaders: list[Car | None], followers: list[Car | None], ramp_leader: Car | None
+    ) -> None:
+        n = max(1, round(rules.horizon_s / rules.step_s))
+        times = (np.arange(n) * rules.step_s)[:, None]  # k h, as the loop's t
+        duration, reaction = rules.lane_change_time_s, rules.follower_reaction_s
+        self.tau_in = _MIN_JERK_OVERLAP * duration  # the body reaches the main lane
+        self.tau_end = duration + rules.post_horizon_s  # the check's end with a follower at constant speed
+        lead, foll = CarColumns.of(leaders), CarColumns.of(followers)
+
+        def rows(xv: tuple[Floats, Floats]) -> tuple[list[list[float]], list[list[float]]]:
+            return xv[0].T.tolist(), xv[1].T.tolist()
+
+        with np.errstate(all="ignore"):  # the branches np.where does not take (absent cars, no cap)
+            self.lead_x, self.lead_v = rows(lead.state(times))
+            self.lead_in_x = rows(lead.state(times + self.tau_in))[0]
+            self.lead_end_x = rows(lead.state(times + self.tau_end))[0]
+            self.foll_v = rows(foll.state(times))[1]
+            if reaction is None:
+                self.foll_in_x, self.foll_in_v = rows(foll.state(times + self.tau_in))
+                self.foll_end_x, self.foll_end_v = rows(foll.state(times + self.tau_end))
+            else:
+                self.t_react = 0.5 * duration + reaction
+                self.foll_in_x, self.foll_in_v = rows(foll.free(times + self.tau_in))  # before its reaction
+                self.foll_react_v = rows(foll.state(times + self.t_react))[1]
+                self.foll_r_x, self.foll_r_v = rows(foll.free(times + self.t_react))  # where it starts to react
+            self.ramp_rear: list[float] | None = None  # the ramp-lane leader's rear, and its speed
+            self.ramp_v: list[float] = []
+            if ramp_leader is not None:
+                x, v = (c[:, 0] for c in CarColumns.of([ramp_leader]).state(times))
+                self.ramp_rear, self.ramp_v = (x - ramp_leader.length_m).tolist(), v.tolist()
+
+
+def _rollout(
+    rules: GapRules, paths: _CarPaths, g: int, x_m: float, speed_mps: float, lead: Car | None, foll: Car | None
+) -> tuple[float, float, float]:
+    """(ready time, cost, first acceleration) of gap ``g``; see :func:`evaluate_gaps`."""
     v_des, h, n = rules.desired_speed_mps, rules.step_s, max(1, round(rules.horizon_s / rules.step_s))
-    lead, foll = CarColumns.of(leaders), CarColumns.of(followers)
-    times = (np.arange(n) * h)[:, None]  # (step, 1): k h, as the scalar loop's t
     duration, band, reaction = rules.lane_change_time_s, rules.end_speed_band_mps, rules.follower_reaction_s
-    tau_in = _MIN_JERK_OVERLAP * duration  # the body reaches the main lane
-    tau_end = duration + rules.post_horizon_s  # the check's end with a follower at constant speed
-    # the cars' own motion at every step's instants (step, gap)
-    lead_now, lead_in = lead.state(times), lead.state(times + tau_in)
-    foll_now_v = foll.state(times)[1]
-    if reaction is None:
-        foll_in, lead_end, foll_end = (
-            foll.state(times + tau_in),
-            lead.state(times + tau_end),
-            foll.state(times + tau_end),
-        )
-    else:
-        t_react = 0.5 * duration + reaction
-        foll_in = foll.free(times + tau_in)  # the reacting follower before its reaction
-        foll_react_v = foll.state(times + t_react)[1]
-        foll_r = foll.free(times + t_react)
-    if ramp_leader is not None:
-        rl_x, rl_v = (c[:, 0] for c in CarColumns.of([ramp_leader]).state(times))
-        rl_rear = rl_x - ramp_leader.length_m
-    g = len(leaders)
-    x, v = np.full(g, x_m), np.full(g, speed_mps)
-    cost, ready, first = np.zeros(g), np.full(g, math.inf), np.zeros(g)
+    gap0, time_gap, length = rules.safety_gap_m, rules.safety_time_gap_s, rules.length_m
+    tau_in, tau_end = paths.tau_in, paths.tau_end
+    ramp_in = min(tau_in, duration)
+    never = rules.clear_x_m - rules.clear_fraction * rules.min_lane_change_m  # no start beyond, at any speed
+    lx, lv, lx_in, lx_end = (paths.lead_x[g], paths.lead_v[g], paths.lead_in_x[g], paths.lead_end_x[g])
+    fv_now, fx_in, fv_in = paths.foll_v[g], paths.foll_in_x[g], paths.foll_in_v[g]
+    llen = 0.0 if lead is None else lead.length_m
+    reacting = reaction is not None and foll is not None
+    ramp_rear = paths.ramp_rear
+    x, v, cost, ready, first = x_m, speed_mps, 0.0, math.inf, math.nan
     for k in range(n):
         t = k * h
-        start = (ready == math.inf) & ~(x > _last_start_x_m(rules, v))
-        if start.any():
-            slot = np.where(lead.present, np.minimum(lead_now[1][k], v_des), v_des)
-            v_end = np.minimum(np.maximum(slot, v - band), v + band)
-            x_in, v_in = _lane_change(x, v, v_end, tau_in, duration)
-            start &= _fits(rules, x_in, v_in, lead, lead_in[0][k], foll, (foll_in[0][k], foll_in[1][k]))
-            if reaction is None:
-                x_end, v_end_ = _lane_change(x, v, v_end, tau_end, duration)
-                start &= _fits(rules, x_end, v_end_, lead, lead_end[0][k], foll, (foll_end[0][k], foll_end[1][k]))
-            else:
-                t_match = t_react + np.maximum(0.0, foll_react_v[k] - v_end) / rules.follower_decel_mps2
-                tau = np.where(foll.present, np.maximum(t_match, duration), tau_end)
-                t_check = t + tau
-                x_end, v_end_ = _lane_change(x, v, v_end, tau, duration)
-                react_at, x_r, v_r = t + t_react, foll_r[0][k], foll_r[1][k]
-                fx, fv = _braked(x_r, v_r, react_at, v_end, rules.follower_decel_mps2, t_check)
-                later = t_check > react_at  # else t_check == react_at: the state at the reaction
-                braked = (np.where(later, fx, x_r), np.where(later, fv, v_r))
-                start &= _fits(rules, x_end, v_end_, lead, lead.state(t_check)[0], foll, braked)
-            ready = np.where(start, t, ready)
+        if ready == math.inf:
+            if k > 0 and x > never:
+                break  # never ready: infeasible, whatever the rest
+            if x <= rules.last_start_x_m(v):
+                slot = v_des if lead is None else min(lv[k], v_des)
+                v_end = min(max(slot, v - band), v + band)
+                # when its body reaches the main lane
+                xc = x + v * ramp_in + 0.5 * (v_end - v) * ramp_in * ramp_in / duration
+                xc, vc = xc + v_end * (tau_in - ramp_in), v + (v_end - v) * ramp_in / duration
+                ok = (foll is None or not xc - length - fx_in[k] < gap0 + time_gap * fv_in[k]) and (
+                    lead is None or not lx_in[k] - llen - xc < gap0 + time_gap * vc
+                )
+                if ok:  # and when the check ends
+                    if reacting:
+                        t_react = paths.t_react
+                        t_match = t_react + max(0.0, paths.foll_react_v[g][k] - v_end) / rules.follower_decel_mps2
+                        tau = max(t_match, duration)
+                        react_at, t_check = t + t_react, t + tau
+                        fx, fv = paths.foll_r_x[g][k], paths.foll_r_v[g][k]
+                        if t_check > react_at:
+                            fx, fv = _brake_to(fx, fv, react_at, v_end, rules.follower_decel_mps2, t_check)
+                        lead_x = None if lead is None else lead.at(t_check)
+                    else:
+                        tau = tau_end
+                        if foll is not None:
+                            fx, fv = paths.foll_end_x[g][k], paths.foll_end_v[g][k]
+                        lead_x = None if lead is None else lx_end[k]
+                    ramp_end = min(tau, duration)
+                    xc = x + v * ramp_end + 0.5 * (v_end - v) * ramp_end * ramp_end / duration
+                    xc, vc = xc + v_end * (tau - ramp_end), v + (v_end - v) * ramp_end / duration
+                    ok = (foll is None or not xc - length - fx < gap0 + time_gap * fv) and (
+                        lead_x is None or not lead_x - llen - xc < gap0 + time_gap * vc
+                    )
+                    if ok:
+                        ready = t
         on_ramp = ready == math.inf
-        a = adapt_accel_arrays(rules, x, v, (lead_now[0][k], lead_now[1][k]), lead, on_ramp)
-        if ramp_leader is not None and on_ramp.any():
-            behind = _idm_arrays(rules.idm, v_des, v, rl_rear[k] - x, float(rl_v[k]))
-            a = np.where(on_ramp, np.maximum(np.minimum(a, behind), -rules.max_decel_mps2), a)
+        a = _accel_toward(rules, x, v, None if lead is None else (lx[k], lv[k], llen), on_ramp)
+        if on_ramp and ramp_rear is not None:  # and so does the ramp-lane leader (ramp_leader_accel)
+            behind = idm_accel(
+                rules.idm,
+                speed_mps=v,
+                desired_speed_mps=v_des,
+                gap_m=ramp_rear[k] - x,
+                leader_speed_mps=paths.ramp_v[k],
+            )
+            a = max(min(a, behind), -rules.max_decel_mps2)
         if k == 0:
             first = a
-        v_new = np.minimum(np.maximum(v + a * h, 0.0), v_des)
-        cost = cost + (1.0 - 0.5 * (v + v_new) / v_des) * h
-        slowed = ~on_ramp & foll.present  # it slows to the AV's speed behind it
-        if slowed.any():
-            cost = np.where(slowed, cost + np.maximum(0.0, foll_now_v[k] - 0.5 * (v + v_new)) / v_des * h, cost)
-        x = x + 0.5 * (v + v_new) * h
+        v_new = min(max(v + a * h, 0.0), v_des)
+        cost += (1.0 - 0.5 * (v + v_new) / v_des) * h
+        if not on_ramp and foll is not None:  # it slows to the AV's speed behind it
+            cost += max(0.0, fv_now[k] - 0.5 * (v + v_new)) / v_des * h
+        x += 0.5 * (v + v_new) * h
         v = v_new
-    return ready.tolist(), cost.tolist(), first.tolist()
+    return ready, cost, first
 
 
 def select_gap(options: Sequence[GapOption], *, previous: str | None, rules: GapRules) -> GapOption:

@@ -1,6 +1,7 @@
-"""The vectorised gap rollouts (:func:`controller.planning.decision.evaluate_gaps`) against the
-scalar reference, one gap and one step at a time (tests/oracles/gap_reference.py): the same
-options bit for bit on random scenes, under both follower models of the gap rule."""
+"""The gap rollouts (:func:`controller.planning.decision.evaluate_gaps`: the cars' motion on arrays
+for every step at once, each gap's recursion on floats, a gap left once it can never be ready)
+against the step-by-step reference (tests/oracles/gap_reference.py): the same options bit for bit
+on random scenes, under both follower models of the gap rule."""
 
 import dataclasses
 import math
@@ -11,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from controller.config import Scenario
-from controller.planning.decision import Car, CarColumns, GapRules, adapt_accel, adapt_accel_arrays, evaluate_gaps
+from controller.planning.decision import Car, CarColumns, GapRules, evaluate_gaps
 from tests.oracles import gap_reference
 
 SC = Scenario()
@@ -80,13 +81,3 @@ def test_car_columns_move_as_the_car(car, t):
         x, v = CarColumns.of([car, None, car]).state(np.array(t)[:, None])
     assert x[:, 0].tolist() == [car.at(s) for s in t] == x[:, 2].tolist()
     assert v[:, 0].tolist() == [car.speed_at(s) for s in t]
-
-
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(x=st.floats(-60.0, 185.0), v=speeds, leader=st.one_of(st.none(), cars), on_ramp=st.booleans())
-def test_adapt_accel_arrays_is_adapt_accel(rules, x, v, leader, on_ramp):
-    lead = CarColumns.of([leader])
-    with np.errstate(all="ignore"):
-        now = lead.state(np.zeros(1))
-        got = adapt_accel_arrays(rules, np.array([x]), np.array([v]), now, lead, np.array([on_ramp]))
-    assert got.tolist() == [adapt_accel(rules, x_m=x, speed_mps=v, t_s=0.0, leader=leader, on_ramp=on_ramp)]
