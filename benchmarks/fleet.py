@@ -16,17 +16,31 @@ AVs it drives.
    short cluster, which can be driven from a stop) with the traffic stage in passes of
    ``OBSTACLE_CHUNK`` obstacles against all at once.
 
-    .venv/bin/python -m benchmarks.fleet [--seeds 0 1 2] [--method proposed]
+Parts 1 and 2 run on this tree and, side by side in the same invocation, on ``--before`` (a git
+revision, default fd5d047: main before the gap rollouts' and the waiting AVs' changes; ``none`` to
+skip): that tree is extracted with ``git archive`` and this script runs there in a subprocess
+(``--measure``), one seed at a time between this tree's runs, so both meet the same machine load.
+Part 2 also gives the median over the steps with at least ``FLEET_TARGET_AVS`` AVs acting.
+
+    .venv/bin/python -m benchmarks.fleet [--seeds 0 1 2] [--method proposed] [--before fd5d047]
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+import math
+import os
+import shutil
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -43,30 +57,45 @@ from controller.sumo.road import road_for
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "traffic.toml"
+FLEET_TARGET_AVS = 20  # issue 14: the controller's median time per step with this many AVs present
 
 
-def side_by_side(seeds: list[int], method: str, tmp: Path) -> list[dict[str, float]]:
+def side_by_side(seeds: list[int], method: str, tmp: Path) -> list[dict[str, Any]]:
+    """Per seed: the wall and controller times of the run with 20 % AVs and without, their ratio,
+    and a digest of the 20 % run's summary without its timing (equal digests: the same results)."""
     rows = []
     for seed in seeds:
-        row: dict[str, float] = {"seed": seed}
+        row: dict[str, Any] = {"seed": seed}
         for share in (0.0, 0.2):
             sc = load_scenario(SCENARIO, ["demand.main_veh_per_h=1200", f"fleet.av_share={share}"])
             s = run_to_dir(sc, RunSpec(distance_m=0.0, seed=seed, method=method), tmp / f"s{seed}_{share}")
             row[f"wall_{share:g}_s"] = s["timing"]["wall_s"]
             row[f"controller_{share:g}_s"] = s["timing"]["controller_s"]
             row[f"avs_{share:g}"] = s["av_count"]
+        results = {k: v for k, v in s.items() if k != "timing"}
+        row["digest"] = hashlib.sha256(json.dumps(results, sort_keys=True, default=str).encode()).hexdigest()[:12]
         row["ratio"] = row["wall_0.2_s"] / row["wall_0_s"]
         rows.append(row)
     return rows
 
 
-def dense_fleet(method: str, tmp: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Median controller time per step (us) by AVs acting (all steps; steps with none waiting), and
-    by AVs waiting."""
+def dense_timing(method: str, tmp: Path) -> pd.DataFrame:
+    """``step_timing.parquet`` of the dense fleet."""
     settings = ["demand.main_veh_per_h=1200", "demand.ramp_veh_per_h=1200", "fleet.av_share=1.0", "run.measure_s=120"]
     sc = load_scenario(SCENARIO, settings)
     run_to_dir(sc, RunSpec(distance_m=0.0, seed=0, method=method), tmp / "dense")
-    timing = pd.read_parquet(tmp / "dense" / "step_timing.parquet")
+    return pd.read_parquet(tmp / "dense" / "step_timing.parquet")
+
+
+def target_fleet(timing: pd.DataFrame) -> dict[str, float]:
+    """Steps with at least FLEET_TARGET_AVS AVs acting, and their median controller ms per step."""
+    many = timing.loc[timing["avs_acting"] >= FLEET_TARGET_AVS, "controller_ns"]
+    return {"steps": float(many.size), "median_ms": float(many.median()) / 1e6 if many.size else math.nan}
+
+
+def dense_fleet(timing: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Median controller time per step (us) by AVs acting (all steps; steps with none waiting), and
+    by AVs waiting."""
     acting = timing[timing["avs_acting"] > 0]
     free = acting[acting["avs_waiting"] == 0]
 
@@ -145,30 +174,89 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
     ]
 
 
+class Before:
+    """This script on another revision's tree, in a subprocess (``--measure``)."""
+
+    def __init__(self, rev: str, tmp: Path) -> None:
+        self.rev, self.tree = rev, tmp / f"before-{rev}"
+        self.tree.mkdir()
+        archive = subprocess.run(["git", "archive", rev], cwd=ROOT, check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(self.tree)], input=archive, check=True)
+        shutil.copy(Path(__file__), self.tree / "benchmarks" / "fleet.py")
+
+    def measure(self, what: str, method: str, seed: int = 0) -> dict[str, object]:
+        env = {**os.environ, "PYTHONPATH": str(self.tree)}  # its controller package, not this tree's
+        cmd = [sys.executable, "-m", "benchmarks.fleet", "--measure", what, "--method", method, "--seeds", str(seed)]
+        out = subprocess.run(cmd, cwd=self.tree, env=env, check=True, capture_output=True, text=True).stdout
+        return dict(json.loads(out.strip().splitlines()[-1]))
+
+
+def measure(what: str, method: str, seed: int) -> dict[str, object]:
+    """One part on this tree, as JSON-able numbers (what ``Before`` runs on the other tree)."""
+    with tempfile.TemporaryDirectory() as d:
+        if what == "side":
+            return side_by_side([seed], method, Path(d))[0]
+        timing = dense_timing(method, Path(d))
+        return {"target": target_fleet(timing), "timing": timing.to_dict(orient="list")}
+
+
+def _print_side(rows: list[dict[str, Any]], label: str, method: str) -> None:
+    print(f"\n600 s at 1200 veh/h, {method}, {label}: wall time with 20 % AVs against none (same arrivals)")
+    print(f"{'seed':>4s} {'0 % s':>8s} {'20 % s':>8s} {'AVs':>4s} {'ctrl 20 % s':>12s} {'ratio':>6s}  results")
+    for r in rows:
+        print(
+            f"{r['seed']:4.0f} {r['wall_0_s']:8.2f} {r['wall_0.2_s']:8.2f} {r['avs_0.2']:4.0f} "
+            f"{r['controller_0.2_s']:12.2f} {r['ratio']:6.2f}  {r['digest']}"
+        )
+    print(f"median ratio {statistics.median(r['ratio'] for r in rows):.2f}")
+
+
+def _print_dense(timing: pd.DataFrame, label: str, method: str) -> None:
+    by_acting, by_waiting = dense_fleet(timing)
+    target = target_fleet(timing)
+    print(f"\ndense fleet ({method} drives every ramp vehicle), {label}: controller time per step by AVs acting")
+    print(by_acting.to_string(float_format=lambda v: f"{v:.1f}"))
+    print("\n... by AVs waiting (standing in the ramp lane)")
+    print(by_waiting.to_string(float_format=lambda v: f"{v:.1f}"))
+    print(
+        f"{label}: median controller time per step with >= {FLEET_TARGET_AVS} AVs acting: "
+        f"{target['median_ms']:.2f} ms over {target['steps']:.0f} steps"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--method", default="proposed")
+    ap.add_argument("--before", default="fd5d047", help="git revision measured side by side ('none': skip)")
+    ap.add_argument("--skip-dense", action="store_true", help="leave out part 2 (the dense fleet)")
+    ap.add_argument("--measure", choices=["side", "dense"], help=argparse.SUPPRESS)  # one part, as JSON
     args = ap.parse_args()
+    if args.measure:
+        print(json.dumps(measure(args.measure, args.method, args.seeds[0])))
+        return
     print("per call, median us (baseline: the array code it replaced, same invocation)")
     for what, us, base in per_call():
         print(f"{what:32s} {us:9.1f} {base:9.1f}  x{base / us:.1f}")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        rows = side_by_side(args.seeds, args.method, tmp)
-        print(f"600 s at 1200 veh/h, {args.method}: wall time with 20 % AVs against none (same arrivals)")
-        print(f"{'seed':>4s} {'0 % s':>8s} {'20 % s':>8s} {'AVs':>4s} {'ctrl 20 % s':>12s} {'ratio':>6s}")
-        for r in rows:
-            print(
-                f"{r['seed']:4.0f} {r['wall_0_s']:8.2f} {r['wall_0.2_s']:8.2f} {r['avs_0.2']:4.0f} "
-                f"{r['controller_0.2_s']:12.2f} {r['ratio']:6.2f}"
-            )
-        print(f"median ratio {statistics.median(r['ratio'] for r in rows):.2f}")
-        by_acting, by_waiting = dense_fleet(args.method, tmp)
-        print(f"\ndense fleet ({args.method} drives every ramp vehicle): controller time per step by AVs acting")
-        print(by_acting.to_string(float_format=lambda v: f"{v:.1f}"))
-        print("\n... by AVs waiting (standing in the ramp lane)")
-        print(by_waiting.to_string(float_format=lambda v: f"{v:.1f}"))
+        before = None if args.before == "none" else Before(args.before, tmp)
+        now, then = [], []
+        for seed in args.seeds:  # alternating, so that both meet the same load
+            now += side_by_side([seed], args.method, tmp / f"now{seed}")
+            if before is not None:
+                then.append(before.measure("side", args.method, seed))
+        _print_side(now, "this tree", args.method)
+        if before is not None:
+            _print_side(then, f"before ({before.rev})", args.method)
+            same = [r["seed"] for r, b in zip(now, then, strict=True) if r["digest"] == b["digest"]]
+            print(f"seeds with the same results (summary without timing) as before: {same or 'none'}")
+        if args.skip_dense:
+            return
+        _print_dense(dense_timing(args.method, tmp / "dense_now"), "this tree", args.method)
+        if before is not None:
+            timing = pd.DataFrame(before.measure("dense", args.method)["timing"])  # type: ignore[call-overload]
+            _print_dense(timing, f"before ({before.rev})", args.method)
 
 
 if __name__ == "__main__":

@@ -57,6 +57,11 @@ from controller.planning.decision import (
 from controller.planning.plan import Plan, QuinticTrajectory
 
 ACCEL_AVERAGE_S = 0.5  # neighbours' accelerations are averaged over this (Krauss dawdles every step)
+# An AV standing in the ramp lane whose search for a plan failed seeks one again after this, or at
+# once when a vehicle enters or leaves its sensing range (docs/performance.md, "Fleets": its search
+# is ~3/4 of a waiting AV's cost, and from a standstill the gap it waits for is seconds away)
+WAIT_RETRY_S = 0.5
+STANDING_MPS = 0.1  # standing below this (the summaries' "stopped")
 
 
 class ProposedMethod(Method):
@@ -91,6 +96,7 @@ class ProposedMethod(Method):
         self._target: VehicleState | None = None  # the last command's state
         self._steps_since_check = 0
         self._replan_every = max(1, round(sc.planner.replan_period_s / self.dt))
+        self._failed_search: tuple[float, frozenset[str]] | None = None  # when, and who was in range
 
     def start(self, av: VehicleState) -> None:
         self.state = av
@@ -115,16 +121,22 @@ class ProposedMethod(Method):
             if self.decision_time_s is None and crossed is not None:
                 self.decision_time_s = crossed
                 self.log(t, "decision", f"t={crossed:.4f} C_AV={self.unsat.c_av_s:.4f} C_vir={self.unsat.c_vir_s:.4f}")
-            if self.decision_time_s is not None and self._gap_open() and self._try_plan(snap, self.road.main_lane_y_m):
+            due = self._search_due(snap)
+            search = self.decision_time_s is not None and self._gap_open() and due
+            if search and self._try_plan(snap, self.road.main_lane_y_m):
                 self.phase = Phase.LANE_CHANGE
+                self._failed_search = None
                 self.log(t, "plan", self._plan_detail())
             elif self.phase == Phase.ABORT and self.plan is not None:
                 self._check_back(snap)
-            elif self.phase == Phase.ABORT:  # lane keeping: a way back may have become safe
+            elif self.phase == Phase.ABORT and due:  # lane keeping: a way back may have become safe
+                search = True
                 back = self._back_plan(snap)
                 if back.ok:
                     self.plan, self.plan_t0_s = back, t
                     self.log(t, "replan_back", "way back found")
+            if search and self._standing():
+                self._failed_search = (t, frozenset(n.vid for n in snap.neighbours))
         elif self.phase == Phase.LANE_CHANGE:
             self._steps_since_check += 1
             off = self._off_plan(snap)
@@ -170,6 +182,22 @@ class ProposedMethod(Method):
         self.state = self._target = nxt
         phase = Phase.STOP if self.phase == Phase.RAMP and nxt.speed_mps < 0.1 else self.phase
         return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase, nxt.steer_rad, now)
+
+    def _standing(self) -> bool:
+        """Standing in the ramp lane with no plan to follow (waiting, or lane keeping after an abort)."""
+        assert self.state is not None, "start() first"
+        no_plan = self.phase == Phase.RAMP or (self.phase == Phase.ABORT and self.plan is None)
+        return no_plan and self.state.speed_mps < STANDING_MPS
+
+    def _search_due(self, snap: Snapshot) -> bool:
+        """Whether to seek a plan (and, lane keeping after an abort, a way back) this step: always,
+        except for an AV standing in the ramp lane whose last search failed less than
+        ``WAIT_RETRY_S`` ago with the same vehicles in range."""
+        failed = self._failed_search
+        if failed is None or not self._standing():
+            return True
+        t_failed, in_range = failed
+        return snap.t_rel_s - t_failed >= WAIT_RETRY_S - 1e-9 or in_range != {n.vid for n in snap.neighbours}
 
     def _off_plan(self, snap: Snapshot) -> str:
         """Why the measured state is no longer on the plan (``tracking.replan_*``), or "": a
