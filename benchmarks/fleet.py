@@ -9,7 +9,9 @@ AVs it drives.
    controller time per step (``method.act`` of every AV, ``step_timing.parquet``) by the number of
    AVs acting in that step, over all steps and over the steps in which no AV waited (stood in the
    ramp lane: an AV that waits for a gap plans every step), and by the number of AVs waiting.
-3. Per call, against the array code it replaced (same invocation): ``QuinticTrajectory.sample``
+3. Per call, against the code it replaced (same invocation): the gap rollouts
+   (``decision.evaluate_gaps``) against the step-by-step rollouts they replaced, kept as the tests'
+   oracle (``tests/oracles/gap_reference.py``); ``QuinticTrajectory.sample``
    against the same quintic evaluated through numpy, and one plan of an AV standing 10 m before the
    ramp end among 20 main-lane vehicles, with the traffic stage skipped when nothing can be driven
    (``score_undrivable=False``, the control loop's) and without; the waiting AV's own plan (the
@@ -50,6 +52,7 @@ from controller.domain.state import Lane, Neighbour, VehicleState
 from controller.methods.proposed import ProposedMethod
 from controller.planning import arrow_cluster, quintic
 from controller.planning.arrow_cluster import ArrowClusterPlanner
+from controller.planning.decision import Car, GapRules, evaluate_gaps
 from controller.planning.plan import QuinticTrajectory
 from controller.run.loop import run_to_dir
 from controller.run.spec import RunSpec
@@ -155,7 +158,25 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
         finally:
             arrow_cluster.OBSTACLE_CHUNK = chunk
 
+    from tests.oracles import gap_reference  # here: --measure runs this script on trees without it
+
+    rules = GapRules.from_scenario(sc, road_for(sc))
+    cars = [Car(f"m{i}", 100.0 + 30.0 * i, 20.0, 4.5, 0.1, sc.road.speed_limit_mps) for i in range(5)]
+
+    def gaps(rollouts: Callable[..., object], x: float, v: float) -> Callable[[], object]:
+        return lambda: rollouts(rules, x_m=x, speed_mps=v, ramp_leader=None, main=cars)
+
     return [
+        (
+            "gap rollouts, 6 gaps, AV at 60 m, 18 m/s",
+            _median_us(gaps(evaluate_gaps, 60.0, 18.0), 30),
+            _median_us(gaps(gap_reference.evaluate_gaps, 60.0, 18.0), 30),
+        ),
+        (
+            "gap rollouts, 6 gaps, AV standing at 165 m",
+            _median_us(gaps(evaluate_gaps, 165.0, 0.0), 30),
+            _median_us(gaps(gap_reference.evaluate_gaps, 165.0, 0.0), 30),
+        ),
         (
             f"slow plan, 20 obstacles, {arrow_cluster.OBSTACLE_CHUNK} a pass vs all",
             _median_us(lambda: slow.plan(stopped, obstacles=main_lane, **slow_kw), repeats),

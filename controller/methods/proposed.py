@@ -4,7 +4,9 @@ Phases:
 - ``ramp``: every step the AV chooses a gap of the main lane by its cost and adapts its
   speed to it (:mod:`controller.planning.decision`: behind the ramp-lane leader, speed
   capped to stop before the ramp end); C_AV and C_vir (V_vir: the speed of a virtual
-  twin in the chosen gap) accumulate; once the rule fires, a plan is sought every step.
+  twin in the chosen gap) accumulate; once the rule fires, a plan is sought every step (an AV
+  standing in the ramp lane whose search failed: every ``WAIT_RETRY_S``, or when a vehicle
+  enters or leaves its sensing range).
 - ``lane_change``: the chosen quintic is the reference the AV follows (exactly, or
   through the tracking layer, controller/run/vehicle.py). Every
   ``planner.replan_period_s`` the rest of the plan is checked against fresh
@@ -14,7 +16,8 @@ Phases:
   from the measured state, and when none is safe the manoeuvre is aborted.
 - ``abort``: a quintic back to the ramp-lane centre (or lane keeping when none is
   safe and the body is still within the ramp lane: the heading is straightened within
-  the steering and lateral-acceleration limits); a main-lane plan is tried every step
+  the steering and lateral-acceleration limits); a main-lane plan is tried every step (standing:
+  as in the ramp phase)
   and taken as soon as one is safe.
 - ``commit``: no safe plan either way and the body already reaches into the main
   lane: the AV keeps the plan's path y(x) (which leaves the ramp lane before its end)
