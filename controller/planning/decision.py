@@ -417,7 +417,7 @@ def ramp_leader_accel(rules: GapRules, x: float, v: float, t: float, ramp_leader
 # The cars' motion over a rollout does not depend on the AV: it is evaluated on arrays, every step
 # and gap at once (CarColumns, the same operations as Car's, tested bit for bit); each gap's own
 # recursion runs on floats (numpy over the ~5 gaps in sensing range costs more per step than it
-# saves: docs/performance.md, "Fleets").
+# saves: docs/performance.md, "Gap rollouts and standing AVs").
 Floats = NDArray[np.floating[Any]]
 Bools = NDArray[np.bool_]
 _ABSENT = Car("", 0.0, 0.0, 0.0)  # stands in for a missing leader or follower (masked out)
@@ -475,11 +475,11 @@ class CarColumns:
         if not later.any():
             return x, v
         x_r, v_r = self.free(self.react_at_s)
-        xb, vb = _braked(x_r, v_r, self.react_at_s, self.react_speed_mps, self.react_decel_mps2, t_s)
+        xb, vb = _brake_to_arrays(x_r, v_r, self.react_at_s, self.react_speed_mps, self.react_decel_mps2, t_s)
         return np.where(later, xb, x), np.where(later, vb, v)
 
 
-def _braked(
+def _brake_to_arrays(
     x_r: Floats, v_r: Floats, react_at_s: Floats | float, speed_mps: Floats, decel_mps2: Floats | float, t_s: Floats
 ) -> tuple[Floats, Floats]:
     """A car at (``x_r``, ``v_r``) at ``react_at_s`` that brakes down to ``speed_mps``: its state at
