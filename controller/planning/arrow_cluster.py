@@ -109,7 +109,7 @@ __all__ = [
     "risk_term",
 ]
 
-_MOTION = ("speed", "accel", "curvature", "lat_accel")  # rows of the motion buffer, in REASONS order
+_MOTION = ("speed", "accel", "curvature", "lat_accel", "steer_rate")  # rows of the motion buffer, in REASONS order
 # obstacles per pass of the traffic stage: each pass's arrays (a few obstacles x samples x
 # candidates) stay near the L2 cache size; a fleet's AV can see 20 or more vehicles
 OBSTACLE_CHUNK = 3
@@ -175,15 +175,27 @@ def _xt_monomial_map(q: _F64, bases: tuple[_F64, _F64, _F64, _F64], w_xt: tuple[
 class ArrowClusterPlanner:
     """Vectorised arrow cluster (eqs 5-11); see the module docstring."""
 
-    def __init__(self, planner: PlannerConfig, vehicle: VehicleConfig, *, sample_dtype: DTypeLike = np.float32) -> None:
+    def __init__(
+        self,
+        planner: PlannerConfig,
+        vehicle: VehicleConfig,
+        *,
+        sample_dtype: DTypeLike = np.float32,
+        max_steer_rate_radps: float = math.inf,
+    ) -> None:
+        """``max_steer_rate_radps``: the steering actuator's rate limit (``tracking.max_steer_rate_radps``);
+        inf skips the rate check and its y^(3) row."""
         if planner.d_max_m < planner.d_min_m or planner.t_max_s < planner.t_min_s:
             raise ValueError("planner: d_max_m >= d_min_m and t_max_s >= t_min_s required")
         self.cfg, self.vehicle = planner, vehicle
         self.grid = g = ClusterGrid.from_config(planner)
-        self.limits = Limits.from_config(vehicle)
+        self.limits = Limits.from_config(vehicle, max_steer_rate_radps=max_steer_rate_radps)
+        self._rate = math.isfinite(max_steer_rate_radps)
+        motion = _MOTION if self._rate else _MOTION[:-1]
+        R = self._orders = 4 if self._rate else 3  # y, y', y'' (and y^(3)) per sample
         bounds = self.limits.bounds()
-        self._lo = np.array([bounds[r][0] for r in _MOTION])[:, None, None]
-        self._hi = np.array([bounds[r][1] for r in _MOTION])[:, None, None]
+        self._lo = np.array([bounds[r][0] for r in motion])[:, None, None]
+        self._hi = np.array([bounds[r][1] for r in motion])[:, None, None]
         dt = self._dt = np.dtype(sample_dtype)
         s = g.s
         (M, N), K, P = g.shape, s.size, g.post_tau_s.size
@@ -247,9 +259,9 @@ class ArrowClusterPlanner:
         # y~, y', y'' rows per m from alpha: alpha D_r scaled by (s_y, 1/x_e, 1/x_e^2), columns in the
         # power order of the buffer, [u, u^2, u^3, u^4, u^5, 1]
         perm = [1, 2, 3, 4, 5, 0]
-        d_cat = np.stack([quintic.derivative_matrix(r)[:, perm] for r in range(3)])  # (3, 6, 6)
+        d_cat = np.stack([quintic.derivative_matrix(r)[:, perm] for r in range(R)])  # (R, 6, 6)
         d_cat[0] *= sy
-        self._d_arc = np.concatenate([d_cat.transpose(1, 0, 2).reshape(6, 18), arc_d1], axis=1)  # (6, 18 + G)
+        self._d_arc = np.concatenate([d_cat.transpose(1, 0, 2).reshape(6, 6 * R), arc_d1], axis=1)  # (6, 6 R + G)
 
         # --- buffers, sample layout (k, m, n) = (k, candidate). Buffers that are dead by the time
         # the next stage starts are reused (the working set stays near the L2 cache size):
@@ -265,15 +277,17 @@ class ArrowClusterPlanner:
         self._rhs_o[3] = 1.0
         self._rhs_u = np.empty((M, 3, N), dtype=dt)  # u = x/x_e: (1, T/x_e, T^2/x_e)
         self._rhs_u[:, 0] = 1.0
-        self._kin = np.empty((4, K, M, N), dtype=dt)  # x', x'', y', y'' (contiguous: reused for dy)
+        self._kin = np.empty((R + 1, K, M, N), dtype=dt)  # x', x'', y', y'' (, y^(3)) (contiguous: reused for dy)
         self._xd_xdd, self._yd = self._kin[:2], self._kin[2:]
         self._pow = np.empty((6, M, K * N), dtype=dt)  # u^1..u^5, 1 per m over (k, n)
         self._pow[5] = 1.0
-        self._mot = self._pow[:4].reshape(4, K, M, N)  # rows of _MOTION: v, a_t, kappa, a_lat
-        self._y_mk = np.empty((M, 3, K * N), dtype=dt)
+        self._mot = self._pow[: len(motion)].reshape(-1, K, M, N)  # rows of _MOTION: v, a_t, kappa, a_lat (, rate)
+        self._y_mk = np.empty((M, R, K * N), dtype=dt)
         flat = self._y_mk.reshape(-1)
         self._q_buf, self._r_buf, self._t_buf = (flat[i * E : (i + 1) * E].reshape(K, M, N) for i in range(3))
-        self._neg_tv = flat[: kx * C].reshape(kx, M, N)  # -s_x t_gap v_AV (after the motion stage)
+        self._w_buf = flat[3 * E : 4 * E].reshape(K, M, N) if self._rate else self._t_buf
+        # -s_x t_gap v_AV (after the motion stage); its own buffer when the post rows outnumber the spare
+        self._neg_tv = flat[: kx * C].reshape(kx, M, N) if kx * C <= flat.size else np.empty((kx, M, N), dtype=dt)
         self._ys = np.empty((kx, M, N), dtype=dt)  # y~, post rows = y_target
         self._pred_t = np.empty((kx, M, N))  # prediction times t_k = T s_k, then T + tau_p (predict())
         self._pred_t32 = np.empty((kx, M, N), dtype=dt)  # the same for obstacles moving sideways
@@ -287,7 +301,9 @@ class ArrowClusterPlanner:
 
         self._fails = np.empty((len(REASONS), M, N), dtype=bool)  # REASONS[1:] rows, then "ok" = True
         self._fails[-1] = True
-        self._fail_tmp = np.empty((4, M, N), dtype=bool)
+        self._fails[REASONS.index("steer_rate") - 1] = False  # row of REASONS[i + 1]; stays so without the rate check
+        self._fail_tmp = np.empty((len(motion), M, N), dtype=bool)
+        self._mot_max, self._mot_min = (np.empty((len(motion), M, N), dtype=dt) for _ in range(2))
         self._code_of_row = np.array(list(range(1, len(REASONS))) + [0], dtype=np.int8)
         self._obs_cap = 0
         self._grow(3)  # FV, RV and the ramp leader; more obstacles reallocate
@@ -352,7 +368,7 @@ class ArrowClusterPlanner:
             v1,
             0.0 if clear_y_m is None else clear_y_m,
         )
-        if not all(math.isfinite(v) for v in vals) or math.isnan(x_limit_m):
+        if not all(map(math.isfinite, vals)) or math.isnan(x_limit_m):
             raise ValueError("plan: start state and arguments must be finite (x_limit_m may be inf)")
         dt = self._dt
         M, N = self.grid.shape
@@ -371,8 +387,8 @@ class ArrowClusterPlanner:
         np.multiply(t_e, t_e, out=tp[:, 7])
         np.multiply(tp[:, 7], t_e, out=tp[:, 8])
         np.divide(1.0, t_e, out=tp[:, 4])
-        for k in (3, 2, 1, 0):
-            np.multiply(tp[:, k + 1], tp[:, 4], out=tp[:, k])
+        tp[:, :4] = tp[:, 4:5]
+        np.multiply.accumulate(tp[:, 4::-1], axis=1, out=tp[:, 4::-1])  # T^-k = T^-(k-1) / T, k = 2..5
         xe_c, inv_xe = xp[:, 1:2], xp[:, 3:4]
         # 2. build: x' and x'' (k, m, n); u = x/x_e (m, k, n) and its powers; y~, y', y'' per m
         mix = self._x_mix
@@ -395,10 +411,11 @@ class ArrowClusterPlanner:
         np.multiply(p[1], p[0:2], out=p[2:4])  # u^3, u^4
         np.multiply(p[3], p[0], out=p[4])
         alpha = xp[:, 2::-1] @ a_y  # (M, 6)
-        rows_y = alpha @ self._d_arc  # (M, 18 + G): the y, y', y'' rows in the buffer's power order, y' at the nodes
-        a3 = (rows_y[:, :18].reshape(M, 3, 6) * xp[:, 2:5, None]).astype(dt)
+        R = self._orders
+        rows_y = alpha @ self._d_arc  # (M, 6 R + G): the y, y', ... rows in the buffer's power order, y' at the nodes
+        a3 = (rows_y[:, : 6 * R].reshape(M, R, 6) * xp[:, 2 : 2 + R, None]).astype(dt)
         np.matmul(a3, p.transpose(1, 0, 2), out=self._y_mk)
-        y_mk = self._y_mk.reshape(M, 3, K, N)
+        y_mk = self._y_mk.reshape(M, R, K, N)
         self._ys[:K] = y_mk[:, 0].transpose(1, 0, 2)
         self._yd[...] = y_mk[:, 1:].transpose(1, 2, 0, 3)
         self._ys[K:] = self._sy * y_target_m
@@ -411,20 +428,21 @@ class ArrowClusterPlanner:
         fails[0] = x_limit_fails(start, a_coef, x_e, y_target_m=y_target_m, x_limit_m=x_limit_m, clear_y_m=clear_y_m)[
             :, None
         ]
-        np.less(mot_min, self._lo, out=fails[1:5])
+        rows = fails[1 : 1 + mot_min.shape[0]]
+        np.less(mot_min, self._lo, out=rows)
         np.greater(mot_max, self._hi, out=self._fail_tmp)
-        fails[1:5] |= self._fail_tmp
+        rows |= self._fail_tmp
         v1_of = (2.0, -v0, -a0 / 6.0) if self._free_end else (0.0, v1, 0.0)
         v_end = (2.0 * xe_c * tp[:, 4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
         # the traffic stage's flags come after the kinematic ones: when no candidate can be driven
         # they change no reason, and no risk picks a candidate
-        drivable = score_undrivable or not fails[:5].any(axis=0).all()
+        drivable = score_undrivable or not fails[:-2].any(axis=0).all()
         collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of) if drivable else (None, None)
-        fails[5] = False if collision is None else collision
+        fails[-2] = False if collision is None else collision
         reason = self._code_of_row[fails.argmax(axis=0).ravel()]
 
         # 3. score: closed forms and the arc length (float64); U_risk NaN when not computed
-        i_yx = self._yx_integrals(rows_y[:, 18:], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
+        i_yx = self._yx_integrals(rows_y[:, 6 * R :], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
         u_yx = self._w_yx @ i_yx
         i_xt, u_xt, b_coef = self._xt_integrals(xp, v0, v1, a0, desired_speed_mps)
         if d_min is not None:
@@ -482,8 +500,10 @@ class ArrowClusterPlanner:
         """
         slope = dy_du * xp[:, 3:4]  # y' = (dy/du) / x_e at the quadrature nodes, (M, G)
         arc = x_e * (np.sqrt(1.0 + slope * slope) @ self.grid.arc_w)
-        curv = (np.outer(c_y, c_y).ravel() @ self._yx_map).reshape(2, -1) @ xp.T  # (2, M)
-        return np.concatenate([arc[None], curv])
+        out = np.empty((3, x_e.size))
+        out[0] = arc
+        np.matmul(((c_y[:, None] * c_y).reshape(-1) @ self._yx_map).reshape(2, -1), xp.T, out=out[1:])
+        return out
 
     def _xt_integrals(self, xp: _F64, v0: float, v1: float, a0: float, v_des: float) -> tuple[_F64, _F64, _F64]:
         """The three integrals of eq. 10 (3, M, N), U_xt (M, N) and the coefficients b (M*N, 6).
@@ -499,13 +519,14 @@ class ArrowClusterPlanner:
         return losses[:3], losses[3], rows[:, 4:].transpose(0, 2, 1).reshape(M * N, 6)
 
     def _motion(self) -> tuple[NDArray[np.floating[Any]], NDArray[np.floating[Any]]]:
-        """Speed, tangential accel, curvature and lateral accel at the samples; max/min over them.
+        """Speed, tangential accel, curvature, lateral accel (and steering rate) at the samples; max/min over them.
 
-        The formulas of :func:`controller.domain.bicycle.motion_along_path`, in place.
+        The formulas of :func:`controller.domain.bicycle.motion_along_path` (and
+        :func:`controller.domain.bicycle.steer_rate_along_path`), in place.
         """
-        yp, ypp = self._yd
+        yp, ypp = self._yd[:2]
         q, r, t = self._q_buf, self._r_buf, self._t_buf
-        v, at, kap, alat = self._mot
+        v, at, kap, alat = self._mot[:4]
         np.multiply(yp, yp, out=q)
         q += 1.0
         np.sqrt(q, out=r)
@@ -516,7 +537,25 @@ class ArrowClusterPlanner:
         np.multiply(t, kap, out=alat)
         np.multiply(alat, yp, out=t)
         at += t
-        return self._mot.max(axis=1), self._mot.min(axis=1)  # (4, M, N)
+        if self._rate:  # delta' = L x' (y^(3) q - 3 y' y''^2) / q^(5/2) / (1 + (L kappa)^2)
+            rate, w, wb = self._mot[4], self._w_buf, self.vehicle.wheelbase_m
+            np.multiply(yp, ypp, out=w)
+            w *= ypp
+            w *= 3.0
+            np.multiply(self._yd[2], q, out=rate)
+            rate -= w
+            rate *= self._xd_xdd[0]
+            np.multiply(q, q, out=w)
+            w *= r
+            rate /= w
+            np.multiply(kap, wb, out=w)
+            w *= w
+            w += 1.0
+            rate /= w
+            rate *= wb
+        np.maximum.reduce(self._mot, axis=1, out=self._mot_max)
+        np.minimum.reduce(self._mot, axis=1, out=self._mot_min)
+        return self._mot_max, self._mot_min  # (4, M, N)
 
     def _traffic(
         self,
@@ -576,8 +615,8 @@ class ArrowClusterPlanner:
                 )
             )
         par = np.array(rows)  # (n_obs, 7): vx, rear~ - x~0, y~0, vy~, hi, w~^2, rear~
-        col = (n_obs, 1, 1, 1)
-        w2, rear = par[:, 5].reshape(col).astype(dt), par[:, 6].reshape(col)
+        par_s = par.astype(dt)[:, :, None, None, None]  # each column as (n_obs, 1, 1, 1) in the sample dtype
+        w2 = par_s[:, 5]
         base = self._lhs_base
         base[:K, :3] = sx * self._lhs[0]
         # the AV after T: x_e + v1 tau with v1 = (x_e/T, 1, T) . v1_of
@@ -602,14 +641,14 @@ class ArrowClusterPlanner:
             lhs[:] = base
             lhs[:, :, 1] += vx * self._t_over_T
             lhs[:, :, 3] += par[:, 1, None] + vx * self._tau_col
-            y_obs = None if lateral else par[:, 2].reshape(col)  # lateral motion: dy below, in place
-            hi, x_obs = par[:, 4].reshape(col), None
+            y_obs = None if lateral else par_s[:, 2]  # lateral motion: dy below, in place
+            hi, x_obs = par_s[:, 4], None
         else:
             pred = predict(obstacles, self._pred_t, model=cfg.prediction)
             lhs[:] = base
             lhs[:, :, 3] += par[:, 6, None]
             x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m
-            hi = sx * (front + tg * pred.speed_mps) + par[:, 6, None, None, None]
+            hi = (sx * (front + tg * pred.speed_mps) + par[:, 6, None, None, None]).astype(dt)
 
         neg_tv = self._neg_tv
         dxr, dy = self._dx[:n_obs], self._dy[:n_obs]
@@ -619,28 +658,28 @@ class ArrowClusterPlanner:
             dxr -= x_obs.astype(dt)
         if y_obs is None:  # dy~ = y~ - y~0 - vy~ t
             assert times is not None
-            np.multiply(par[:, 3].reshape(col).astype(dt), times, out=dy)
+            np.multiply(par_s[:, 3], times, out=dy)
             np.subtract(self._ys, dy, out=dy)
-            dy -= par[:, 2].reshape(col).astype(dt)
+            dy -= par_s[:, 2]
         else:
-            np.subtract(self._ys, y_obs.astype(dt), out=dy)
+            np.subtract(self._ys, y_obs.astype(dt, copy=False), out=dy)
         np.multiply(dy, dy, out=dy)  # dy~^2 from here on
         np.less(dy, w2, out=b1)
-        np.less(dxr, np.asarray(hi).astype(dt), out=b2)
+        np.less(dxr, hi, out=b2)
         b1 &= b2
         np.greater(dxr, neg_tv, out=b2)
         b1 &= b2
-        hit = b1.reshape(n_obs * kx, M * N).any(axis=0).reshape(M, N)
+        hit = np.logical_or.reduce(b1.reshape(n_obs * kx, M * N), axis=0).reshape(M, N)
         # risk distance over the K samples only (the post rows serve the gap test), in place
         dx, dyk = dxr[:, :K], dy[:, :K]
-        dx -= rear.astype(dt)
+        dx -= par_s[:, 6]
         if self._use_x:
             np.multiply(dx, dx, out=dx)
             if self._use_y:
                 dx += dyk
-            return hit, dx.min(axis=1)  # (M, N), (n_obs, M, N)
+            return hit, np.minimum.reduce(dx, axis=1)  # (M, N), (n_obs, M, N)
         if self._use_y:
-            return hit, dyk.min(axis=1)
+            return hit, np.minimum.reduce(dyk, axis=1)
         return hit, np.zeros((n_obs, M, N), dtype=dt)  # p1 = p2 = 0: no distance information, d = 0
 
     def _result(
@@ -663,7 +702,9 @@ class ArrowClusterPlanner:
         M, N = self.grid.shape
         u_total = (cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
         feasible = reason == 0
-        by_m = np.repeat(np.vstack([x_e, u_yx, i_yx]), N, axis=1)  # the y-x side depends on m only
+        grid_m = np.empty((5, M, N))  # the y-x side depends on m only
+        grid_m[0], grid_m[1], grid_m[2:] = x_e[:, None], u_yx[:, None], i_yx[:, :, None]
+        by_m = grid_m.reshape(5, -1)
         table = CandidateTable(
             m=self._m_idx,
             n=self._n_idx,
@@ -691,7 +732,7 @@ class ArrowClusterPlanner:
         reasons = dict(zip(REASONS, np.bincount(reason, minlength=len(REASONS)).tolist()))
         if reasons["ok"] == 0:
             return Plan(ok=False, chosen=None, trajectory=None, candidates=table, reasons=reasons)
-        chosen = int(np.argmin(np.where(feasible, u_total, np.inf)))
+        chosen = int(np.where(feasible, u_total, np.inf).argmin())
         m, n = divmod(chosen, N)
         traj = QuinticTrajectory(
             x0_m=start.x_m,

@@ -43,6 +43,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from controller.config import DecisionConfig, IDMConfig, Scenario
 from controller.domain.idm import idm_accel, stop_cap_accel
@@ -184,6 +188,18 @@ class VirtualTwin:
 
 
 # -- the gap ---------------------------------------------------------------------------------
+def _brake_to(
+    x_r: float, v_r: float, react_at_s: float, speed_mps: float, decel_mps2: float, t_s: float
+) -> tuple[float, float]:
+    """(front bumper, speed) at ``t_s`` > ``react_at_s`` of a car that was at (``x_r``, ``v_r``) at
+    ``react_at_s`` and from then on brakes at ``decel_mps2`` down to ``speed_mps`` (when faster)."""
+    braking = max(0.0, v_r - speed_mps) / decel_mps2
+    tb = min(t_s - react_at_s, braking)
+    x = x_r + v_r * tb - 0.5 * decel_mps2 * tb * tb
+    v = v_r - decel_mps2 * tb
+    return x + v * (t_s - react_at_s - tb), v
+
+
 @dataclass(frozen=True)
 class Car:
     """A vehicle on one lane, longitudinally: front bumper, speed, length; the acceleration it is
@@ -214,11 +230,7 @@ class Car:
         if t_s <= self.react_at_s:
             return self._free(t_s)
         x_r, v_r = self._free(self.react_at_s)
-        braking = max(0.0, v_r - self.react_speed_mps) / self.react_decel_mps2
-        tb = min(t_s - self.react_at_s, braking)
-        x = x_r + v_r * tb - 0.5 * self.react_decel_mps2 * tb * tb
-        v = v_r - self.react_decel_mps2 * tb
-        return x + v * (t_s - self.react_at_s - tb), v
+        return _brake_to(x_r, v_r, self.react_at_s, self.react_speed_mps, self.react_decel_mps2, t_s)
 
     def at(self, t_s: float) -> float:
         """Front bumper ``t_s`` from now."""
@@ -305,61 +317,6 @@ class GapRules:
         lane change may begin that long before the AV is inside its gap."""
         return _MIN_JERK_OVERLAP * self.lane_change_time_s
 
-    def can_start(
-        self,
-        x_m: float,
-        speed_mps: float,
-        t_s: float,
-        *,
-        leader: Car | None,
-        follower: Car | None,
-        slot_speed_mps: float,
-    ) -> bool:
-        """Whether a lane change begun at ``t_s`` from (``x_m``, ``speed_mps``) fits the gap, early
-        enough to clear the ramp lane before it ends.
-
-        The lane change is the shortest the lateral-acceleration limit allows (a
-        minimum-jerk ``lane_change_time_s``); the AV's speed goes linearly to the gap's, within
-        the planner's end-speed band of its own, over it and stays there. The AV must keep the
-        planner's gap rule to both when its body reaches the main lane, and when the check
-        ends: ``post_horizon_s`` after the lane change for a follower at constant speed, or once
-        a follower predicted as a driver (it reacts ``follower_reaction_s`` after the AV's
-        centre is in its lane, half-way) has braked to the AV's speed.
-        """
-        if x_m > self.last_start_x_m(speed_mps):
-            return False
-        band, duration = self.end_speed_band_mps, self.lane_change_time_s
-        v_end = min(max(slot_speed_mps, speed_mps - band), speed_mps + band)
-
-        def state(tau: float) -> tuple[float, float, float]:
-            """(t, x, v) ``tau`` after the start."""
-            ramp = min(tau, duration)
-            x = x_m + speed_mps * ramp + 0.5 * (v_end - speed_mps) * ramp * ramp / duration
-            return t_s + tau, x + v_end * (tau - ramp), speed_mps + (v_end - speed_mps) * ramp / duration
-
-        checks = [state(_MIN_JERK_OVERLAP * duration)]
-        if follower is None or self.follower_reaction_s is None:
-            checks.append(state(duration + self.post_horizon_s))
-        else:
-            t_react = 0.5 * duration + self.follower_reaction_s
-            t_match = t_react + max(0.0, follower.speed_at(t_s + t_react) - v_end) / self.follower_decel_mps2
-            checks.append(state(max(t_match, duration)))
-            follower = follower.reacting(t_s + t_react, v_end, self.follower_decel_mps2)
-        return all(self._fits(t, x, v, leader, follower) for t, x, v in checks)
-
-    def _fits(self, t_s: float, x_m: float, speed_mps: float, leader: Car | None, follower: Car | None) -> bool:
-        """The planner's gap rule at one instant: bumper to bumper at least ``safety_gap_m`` plus
-        ``safety_time_gap_s`` times the speed of the one behind."""
-        if follower is not None:
-            rear_room = x_m - self.length_m - follower.at(t_s)
-            if rear_room < self.safety_gap_m + self.safety_time_gap_s * follower.speed_at(t_s):
-                return False
-        if leader is not None:
-            front_room = leader.at(t_s) - leader.length_m - x_m
-            if front_room < self.safety_gap_m + self.safety_time_gap_s * speed_mps:
-                return False
-        return True
-
     def last_start_x_m(self, speed_mps: float) -> float:
         """The last front-bumper x from which a lane change at ``speed_mps`` still clears the ramp lane."""
         length = max(self.min_lane_change_m, self.lane_change_time_s * speed_mps)
@@ -408,13 +365,22 @@ def adapt_accel(
     for large ones, within [0, V_des]; the acceleration tracks it with a quarter of that time
     constant (the two loops are then critically damped), within the adaptation limits.
     """
+    now = None if leader is None else (leader.at(t_s), leader.speed_at(t_s), leader.length_m)
+    return _accel_toward(rules, x_m, speed_mps, now, on_ramp)
+
+
+def _accel_toward(
+    rules: GapRules, x_m: float, speed_mps: float, leader: tuple[float, float, float] | None, on_ramp: bool
+) -> float:
+    """:func:`adapt_accel` with the leader's front bumper, speed and length at that instant."""
     v_des = rules.desired_speed_mps
     if leader is None:
         v_ref = v_des
     else:
-        edge = leader.at(t_s) - leader.length_m - rules.safety_gap_m - rules.safety_time_gap_s * speed_mps
+        lead_x, lead_v, lead_length = leader
+        edge = lead_x - lead_length - rules.safety_gap_m - rules.safety_time_gap_s * speed_mps
         e = edge - rules.margin_m - x_m
-        v_lead = min(leader.speed_at(t_s), v_des)
+        v_lead = min(lead_v, v_des)
         dv = math.copysign(min(abs(e) / rules.position_time_s, math.sqrt(2.0 * rules.approach_decel_mps2 * abs(e))), e)
         v_ref = v_lead + dv
         if on_ramp and e < 0.0:
@@ -447,58 +413,241 @@ def ramp_leader_accel(rules: GapRules, x: float, v: float, t: float, ramp_leader
     )
 
 
-def rollout_gap(
-    rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, leader: Car | None, follower: Car | None
-) -> GapOption:
-    """Roll the AV out toward the gap between ``leader`` and ``follower`` (see the module docstring)."""
-    v_des, h, n = rules.desired_speed_mps, rules.step_s, max(1, round(rules.horizon_s / rules.step_s))
-    slot_speed = v_des if leader is None else min(leader.speed_mps, v_des)
-    x, v, cost, ready, first = x_m, speed_mps, 0.0, math.inf, math.nan
-    for k in range(n):
-        t = k * h
-        if ready == math.inf and rules.can_start(
-            x,
-            v,
-            t,
-            leader=leader,
-            follower=follower,
-            slot_speed_mps=slot_speed if leader is None else min(leader.speed_at(t), v_des),
-        ):
-            ready = t
-        on_ramp = ready == math.inf
-        a = adapt_accel(rules, x_m=x, speed_mps=v, t_s=t, leader=leader, on_ramp=on_ramp)
-        if on_ramp:  # and so does the ramp-lane leader
-            a = max(min(a, ramp_leader_accel(rules, x, v, t, ramp_leader)), -rules.max_decel_mps2)
-        if k == 0:
-            first = a
-        v_new = min(max(v + a * h, 0.0), v_des)
-        cost += (1.0 - 0.5 * (v + v_new) / v_des) * h
-        if not on_ramp and follower is not None:  # it slows to the AV's speed behind it
-            cost += max(0.0, follower.speed_at(t) - 0.5 * (v + v_new)) / v_des * h
-        x += 0.5 * (v + v_new) * h
-        v = v_new
-    feasible = ready < math.inf
-    return GapOption(
-        leader=leader,
-        follower=follower,
-        feasible=feasible,
-        ready_s=ready,
-        cost_s=cost if feasible else math.inf,
-        accel_mps2=first,
-        slot_speed_mps=slot_speed,
-    )
+# -- the rollouts ------------------------------------------------------------------------------
+# The cars' motion over a rollout does not depend on the AV: it is evaluated on arrays, every step
+# and gap at once (CarColumns, the same operations as Car's, tested bit for bit); each gap's own
+# recursion runs on floats (numpy over the ~5 gaps in sensing range costs more per step than it
+# saves: docs/performance.md, "Gap rollouts and standing AVs").
+Floats = NDArray[np.floating[Any]]
+Bools = NDArray[np.bool_]
+_ABSENT = Car("", 0.0, 0.0, 0.0)  # stands in for a missing leader or follower (masked out)
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays
+class CarColumns:
+    """The fields of one :class:`Car` per gap (the last axis), with ``present`` False where the
+    gap has none; :meth:`state` is :meth:`Car.at` and :meth:`Car.speed_at` on arrays."""
+
+    present: Bools
+    x_m: Floats
+    speed_mps: Floats
+    length_m: Floats
+    accel_mps2: Floats
+    speed_cap_mps: Floats
+    react_at_s: Floats
+    react_speed_mps: Floats
+    react_decel_mps2: Floats
+
+    @classmethod
+    def of(cls, cars: Sequence[Car | None]) -> CarColumns:
+        rows = [_ABSENT if c is None else c for c in cars]
+        fields = (
+            "x_m",
+            "speed_mps",
+            "length_m",
+            "accel_mps2",
+            "speed_cap_mps",
+            "react_at_s",
+            "react_speed_mps",
+            "react_decel_mps2",
+        )
+        cols = {f: np.array([getattr(c, f) for c in rows], dtype=float) for f in fields}
+        return cls(present=np.array([c is not None for c in cars], dtype=bool), **cols)
+
+    def free(self, t_s: Floats) -> tuple[Floats, Floats]:
+        """(front bumper, speed) ``t_s`` from now before any reaction (:meth:`Car._free`)."""
+        a, v = self.accel_mps2, self.speed_mps
+        cap = np.maximum(self.speed_cap_mps, v)
+        moving = a > 0.0
+        a = np.where(moving, a, 1.0)  # the branch it guards is not taken
+        t_cap = (cap - v) / a
+        before = t_s <= t_cap
+        x_acc = self.x_m + v * t_s + 0.5 * a * t_s * t_s
+        x_cap = self.x_m + v * t_cap + 0.5 * a * t_cap * t_cap + cap * (t_s - t_cap)
+        x = np.where(moving, np.where(before, x_acc, x_cap), self.x_m + v * t_s)
+        speed = np.where(moving, np.where(before, v + a * t_s, cap), v)
+        return x, speed
+
+    def state(self, t_s: Floats) -> tuple[Floats, Floats]:
+        """(front bumper, speed) ``t_s`` from now (:meth:`Car._state`)."""
+        x, v = self.free(t_s)
+        later = t_s > self.react_at_s
+        if not later.any():
+            return x, v
+        x_r, v_r = self.free(self.react_at_s)
+        xb, vb = _brake_to_arrays(x_r, v_r, self.react_at_s, self.react_speed_mps, self.react_decel_mps2, t_s)
+        return np.where(later, xb, x), np.where(later, vb, v)
+
+
+def _brake_to_arrays(
+    x_r: Floats, v_r: Floats, react_at_s: Floats | float, speed_mps: Floats, decel_mps2: Floats | float, t_s: Floats
+) -> tuple[Floats, Floats]:
+    """A car at (``x_r``, ``v_r``) at ``react_at_s`` that brakes down to ``speed_mps``: its state at
+    ``t_s`` > ``react_at_s`` (the reaction branch of :meth:`Car._state`)."""
+    braking = np.maximum(0.0, v_r - speed_mps) / decel_mps2
+    tb = np.minimum(t_s - react_at_s, braking)
+    x = x_r + v_r * tb - 0.5 * decel_mps2 * tb * tb
+    v = v_r - decel_mps2 * tb
+    return x + v * (t_s - react_at_s - tb), v
 
 
 def evaluate_gaps(
     rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, main: Sequence[Car]
 ) -> list[GapOption]:
-    """Every gap of the main lane ``main`` (any order): ahead of all, then behind each vehicle."""
+    """Every gap of the main lane ``main`` (any order), ahead of all, then behind each vehicle,
+    rolled out over ``horizon_s`` at ``step_s`` with the law by which the AV adapts its speed to
+    it (:func:`adapt_accel`; in the ramp lane also IDM behind ``ramp_leader``, :func:`ramp_leader_accel`).
+
+    A gap is ready at the first step from which a lane change fits it: the shortest one the
+    lateral-acceleration limit allows (a minimum-jerk ``lane_change_time_s``), begun before
+    :meth:`GapRules.last_start_x_m`, the AV's speed going linearly to the gap's (within the
+    planner's end-speed band of its own) over it and staying there; the AV keeps the planner's
+    gap rule (bumper to bumper ``safety_gap_m`` plus ``safety_time_gap_s`` times the speed of the
+    one behind) to both cars when its body reaches the main lane, and when the check ends:
+    ``post_horizon_s`` after the lane change for a follower at constant speed, or once a
+    follower predicted as a driver (it reacts ``follower_reaction_s`` after the AV's centre is in
+    its lane, half-way) has braked to the AV's speed. From then on the AV is in the main lane: no
+    ramp caps, and the follower's time lost behind it counts in the cost.
+
+    The cars' own motion does not depend on the AV, so it is evaluated for every step and gap at
+    once (:class:`CarColumns`); each gap's recursion then runs on plain floats, with the same
+    operations in the same order as the step-by-step reference (tests/oracles/gap_reference.py),
+    whose options it returns bit for bit. A gap is left as soon as the AV is beyond the last start
+    point of the shortest lane change at any speed: it can never be ready, so it is infeasible
+    whatever the rest of its rollout (only its first acceleration is used).
+    """
     cars = sorted(main, key=lambda c: c.x_m, reverse=True)
-    bounds: list[Car | None] = [None, *cars, None]
-    return [
-        rollout_gap(rules, x_m=x_m, speed_mps=speed_mps, ramp_leader=ramp_leader, leader=lead, follower=foll)
-        for lead, foll in zip(bounds[:-1], bounds[1:], strict=True)
-    ]
+    leaders: list[Car | None] = [None, *cars]
+    followers: list[Car | None] = [*cars, None]
+    paths = _CarPaths(rules, leaders, followers, ramp_leader)
+    v_des = rules.desired_speed_mps
+    options = []
+    for g, (lead, foll) in enumerate(zip(leaders, followers, strict=True)):
+        ready, cost, first = _rollout(rules, paths, g, x_m, speed_mps, lead, foll)
+        options.append(
+            GapOption(
+                leader=lead,
+                follower=foll,
+                feasible=ready < math.inf,
+                ready_s=ready,
+                cost_s=cost if ready < math.inf else math.inf,
+                accel_mps2=first,
+                slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
+            )
+        )
+    return options
+
+
+class _CarPaths:
+    """Each gap's leader and follower (and the ramp-lane leader) at the instants a rollout reads,
+    for every step k (t = k step_s), as lists [gap][k]."""
+
+    def __init__(
+        self, rules: GapRules, leaders: list[Car | None], followers: list[Car | None], ramp_leader: Car | None
+    ) -> None:
+        n = max(1, round(rules.horizon_s / rules.step_s))
+        times = (np.arange(n) * rules.step_s)[:, None]  # k h, as the loop's t
+        duration, reaction = rules.lane_change_time_s, rules.follower_reaction_s
+        self.tau_in = _MIN_JERK_OVERLAP * duration  # the body reaches the main lane
+        self.tau_end = duration + rules.post_horizon_s  # the check's end with a follower at constant speed
+        lead, foll = CarColumns.of(leaders), CarColumns.of(followers)
+
+        def rows(xv: tuple[Floats, Floats]) -> tuple[list[list[float]], list[list[float]]]:
+            return xv[0].T.tolist(), xv[1].T.tolist()
+
+        with np.errstate(all="ignore"):  # the branches np.where does not take (absent cars, no cap)
+            self.lead_x, self.lead_v = rows(lead.state(times))
+            self.lead_in_x = rows(lead.state(times + self.tau_in))[0]
+            self.lead_end_x = rows(lead.state(times + self.tau_end))[0]
+            self.foll_v = rows(foll.state(times))[1]
+            if reaction is None:
+                self.foll_in_x, self.foll_in_v = rows(foll.state(times + self.tau_in))
+                self.foll_end_x, self.foll_end_v = rows(foll.state(times + self.tau_end))
+            else:
+                self.t_react = 0.5 * duration + reaction
+                self.foll_in_x, self.foll_in_v = rows(foll.free(times + self.tau_in))  # before its reaction
+                self.foll_react_v = rows(foll.state(times + self.t_react))[1]
+                self.foll_r_x, self.foll_r_v = rows(foll.free(times + self.t_react))  # where it starts to react
+            self.ramp_rear: list[float] | None = None  # the ramp-lane leader's rear, and its speed
+            self.ramp_v: list[float] = []
+            if ramp_leader is not None:
+                x, v = (c[:, 0] for c in CarColumns.of([ramp_leader]).state(times))
+                self.ramp_rear, self.ramp_v = (x - ramp_leader.length_m).tolist(), v.tolist()
+
+
+def _rollout(
+    rules: GapRules, paths: _CarPaths, g: int, x_m: float, speed_mps: float, lead: Car | None, foll: Car | None
+) -> tuple[float, float, float]:
+    """(ready time, cost, first acceleration) of gap ``g``; see :func:`evaluate_gaps`."""
+    v_des, h, n = rules.desired_speed_mps, rules.step_s, max(1, round(rules.horizon_s / rules.step_s))
+    duration, band, reaction = rules.lane_change_time_s, rules.end_speed_band_mps, rules.follower_reaction_s
+    gap0, time_gap, length = rules.safety_gap_m, rules.safety_time_gap_s, rules.length_m
+    tau_in, tau_end = paths.tau_in, paths.tau_end
+    ramp_in = min(tau_in, duration)
+    never = rules.clear_x_m - rules.clear_fraction * rules.min_lane_change_m  # no start beyond, at any speed
+    lx, lv, lx_in, lx_end = (paths.lead_x[g], paths.lead_v[g], paths.lead_in_x[g], paths.lead_end_x[g])
+    fv_now, fx_in, fv_in = paths.foll_v[g], paths.foll_in_x[g], paths.foll_in_v[g]
+    llen = 0.0 if lead is None else lead.length_m
+    reacting = reaction is not None and foll is not None
+    ramp_rear = paths.ramp_rear
+    x, v, cost, ready, first = x_m, speed_mps, 0.0, math.inf, math.nan
+    for k in range(n):
+        t = k * h
+        if ready == math.inf:
+            if k > 0 and x > never:
+                break  # never ready: infeasible, whatever the rest
+            if x <= rules.last_start_x_m(v):
+                slot = v_des if lead is None else min(lv[k], v_des)
+                v_end = min(max(slot, v - band), v + band)
+                # when its body reaches the main lane
+                xc = x + v * ramp_in + 0.5 * (v_end - v) * ramp_in * ramp_in / duration
+                xc, vc = xc + v_end * (tau_in - ramp_in), v + (v_end - v) * ramp_in / duration
+                ok = (foll is None or not xc - length - fx_in[k] < gap0 + time_gap * fv_in[k]) and (
+                    lead is None or not lx_in[k] - llen - xc < gap0 + time_gap * vc
+                )
+                if ok:  # and when the check ends
+                    if reacting:
+                        t_react = paths.t_react
+                        t_match = t_react + max(0.0, paths.foll_react_v[g][k] - v_end) / rules.follower_decel_mps2
+                        tau = max(t_match, duration)
+                        react_at, t_check = t + t_react, t + tau
+                        fx, fv = paths.foll_r_x[g][k], paths.foll_r_v[g][k]
+                        if t_check > react_at:
+                            fx, fv = _brake_to(fx, fv, react_at, v_end, rules.follower_decel_mps2, t_check)
+                        lead_x = None if lead is None else lead.at(t_check)
+                    else:
+                        tau = tau_end
+                        if foll is not None:
+                            fx, fv = paths.foll_end_x[g][k], paths.foll_end_v[g][k]
+                        lead_x = None if lead is None else lx_end[k]
+                    ramp_end = min(tau, duration)
+                    xc = x + v * ramp_end + 0.5 * (v_end - v) * ramp_end * ramp_end / duration
+                    xc, vc = xc + v_end * (tau - ramp_end), v + (v_end - v) * ramp_end / duration
+                    ok = (foll is None or not xc - length - fx < gap0 + time_gap * fv) and (
+                        lead_x is None or not lead_x - llen - xc < gap0 + time_gap * vc
+                    )
+                    if ok:
+                        ready = t
+        on_ramp = ready == math.inf
+        a = _accel_toward(rules, x, v, None if lead is None else (lx[k], lv[k], llen), on_ramp)
+        if on_ramp and ramp_rear is not None:  # and so does the ramp-lane leader (ramp_leader_accel)
+            behind = idm_accel(
+                rules.idm,
+                speed_mps=v,
+                desired_speed_mps=v_des,
+                gap_m=ramp_rear[k] - x,
+                leader_speed_mps=paths.ramp_v[k],
+            )
+            a = max(min(a, behind), -rules.max_decel_mps2)
+        if k == 0:
+            first = a
+        v_new = min(max(v + a * h, 0.0), v_des)
+        cost += (1.0 - 0.5 * (v + v_new) / v_des) * h
+        if not on_ramp and foll is not None:  # it slows to the AV's speed behind it
+            cost += max(0.0, fv_now[k] - 0.5 * (v + v_new)) / v_des * h
+        x += 0.5 * (v + v_new) * h
+        v = v_new
+    return ready, cost, first
 
 
 def select_gap(options: Sequence[GapOption], *, previous: str | None, rules: GapRules) -> GapOption:
