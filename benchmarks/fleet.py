@@ -51,7 +51,7 @@ from controller.domain.bicycle import motion_along_path
 from controller.domain.state import Lane, Neighbour, VehicleState
 from controller.methods.proposed import ProposedMethod
 from controller.planning import arrow_cluster, quintic
-from controller.planning.arrow_cluster import ArrowClusterPlanner
+from controller.planning.arrow_cluster import ArrowClusterPlanner, PlanRequest
 from controller.planning.decision import Car, GapRules, evaluate_gaps
 from controller.planning.plan import QuinticTrajectory
 from controller.run.loop import run_to_dir
@@ -136,7 +136,7 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
     planner = ArrowClusterPlanner(sc.planner, sc.vehicle)
     start = VehicleState(x_m=40.0, y_m=-3.5, heading_rad=0.0, speed_mps=22.0)
     kw = {"y_target_m": 0.0, "x_limit_m": 177.0, "desired_speed_mps": sc.av.desired_speed_mps}
-    tr = planner.plan(start, obstacles=[], **kw).trajectory
+    tr = planner.plan(PlanRequest(start, obstacles=[], **kw)).trajectory
     assert tr is not None
     main_lane = [
         Neighbour(
@@ -145,16 +145,16 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
         for i in range(20)
     ]
     stopped = VehicleState(x_m=165.0, y_m=-3.5, heading_rad=0.0, speed_mps=0.0)
-    lean = planner.plan(stopped, obstacles=main_lane, score_undrivable=False, **kw)
+    lean = planner.plan(PlanRequest(stopped, obstacles=main_lane, **kw), score_undrivable=False)
     assert not lean.ok and lean.reasons["collision"] == 0  # nothing drivable: the case the skip is for
     slow = ProposedMethod(sc, road_for(sc)).slow_planner  # the waiting AV's cluster: drivable, so it meets traffic
     slow_kw = {**kw, "v_end_mps": sc.planner.slow_v_end_band_mps}
-    assert slow.plan(stopped, obstacles=[], **slow_kw).ok
+    assert slow.plan(PlanRequest(stopped, obstacles=[], **slow_kw)).ok
 
     def in_one_pass() -> object:
         chunk, arrow_cluster.OBSTACLE_CHUNK = arrow_cluster.OBSTACLE_CHUNK, len(main_lane)
         try:
-            return slow.plan(stopped, obstacles=main_lane, **slow_kw)
+            return slow.plan(PlanRequest(stopped, obstacles=main_lane, **slow_kw))
         finally:
             arrow_cluster.OBSTACLE_CHUNK = chunk
 
@@ -179,7 +179,7 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
         ),
         (
             f"slow plan, 20 obstacles, {arrow_cluster.OBSTACLE_CHUNK} a pass vs all",
-            _median_us(lambda: slow.plan(stopped, obstacles=main_lane, **slow_kw), repeats),
+            _median_us(lambda: slow.plan(PlanRequest(stopped, obstacles=main_lane, **slow_kw)), repeats),
             _median_us(in_one_pass, repeats),
         ),
         (
@@ -189,8 +189,10 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
         ),
         (
             "plan, stopped AV, 20 obstacles",
-            _median_us(lambda: planner.plan(stopped, obstacles=main_lane, score_undrivable=False, **kw), repeats),
-            _median_us(lambda: planner.plan(stopped, obstacles=main_lane, **kw), repeats),
+            _median_us(
+                lambda: planner.plan(PlanRequest(stopped, obstacles=main_lane, **kw), score_undrivable=False), repeats
+            ),
+            _median_us(lambda: planner.plan(PlanRequest(stopped, obstacles=main_lane, **kw)), repeats),
         ),
     ]
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from controller.config import PlannerConfig, VehicleConfig
 from controller.domain.state import Neighbour, VehicleState
-from controller.planning.arrow_cluster import ArrowClusterPlanner
+from controller.planning.arrow_cluster import ArrowClusterPlanner, PlanRequest
 from tests.oracles.planner_reference import plan_reference
 
 SIZES = (10, 20, 40)
@@ -136,8 +136,8 @@ def first_plan_bound_stats(sweep_dir: str, method: str = "proposed") -> dict[str
         )
         chosen = c[c["chosen"].astype(bool)].iloc[0]
         v_end = float(chosen["v_end_mps"])
-        free = planner.plan(start, x_limit_m=np.inf, v_end_mps=v_end, **kw)
-        same = planner.plan(start, x_limit_m=bound_x, v_end_mps=start.speed_mps, **kw)
+        free = planner.plan(PlanRequest(start, x_limit_m=np.inf, v_end_mps=v_end, **kw))
+        same = planner.plan(PlanRequest(start, x_limit_m=bound_x, v_end_mps=start.speed_mps, **kw))
         M, N = int(c["m"].max()) + 1, int(c["n"].max()) + 1
         fm, fn = (int(same.candidates.m[same.chosen]), int(same.candidates.n[same.chosen])) if same.ok else (-1, -1)
         rows.append(
@@ -186,9 +186,9 @@ def main() -> None:
     # warm-up (buffers, BLAS threads, caches) and a correctness cross-check
     for n in SIZES:
         for _ in range(50):
-            planners[n].plan(start, **kwargs)
-            tilted[n].plan(start, **kwargs_tilted)
-            rated[n].plan(start, **kwargs)
+            planners[n].plan(PlanRequest(start, **kwargs))
+            tilted[n].plan(PlanRequest(start, **kwargs_tilted))
+            rated[n].plan(PlanRequest(start, **kwargs))
     vec: dict[int, list[float]] = {n: [] for n in SIZES}
     vec_tilted: dict[int, list[float]] = {n: [] for n in SIZES}
     vec_rated: dict[int, list[float]] = {n: [] for n in SIZES}
@@ -204,16 +204,19 @@ def main() -> None:
             for planner, kw, out in turns:
                 for _ in range(BLOCK):
                     t0 = time.perf_counter()
-                    planner.plan(start, **kw)
+                    planner.plan(PlanRequest(start, **kw))
                     out.append(time.perf_counter() - t0)
     loop: dict[int, list[float]] = {n: [] for n in SIZES}
     for _ in range(args.loop_repeats):
         for n in SIZES:
             t0 = time.perf_counter()
-            plan_reference(cfgs[n], vehicle, start, **kwargs)
+            plan_reference(cfgs[n], vehicle, PlanRequest(start, **kwargs))
             loop[n].append(time.perf_counter() - t0)
     for n in SIZES:  # same answer, or the timing means nothing
-        a, r = planners[n].plan(start, **kwargs), plan_reference(cfgs[n], vehicle, start, **kwargs)
+        a, r = (
+            planners[n].plan(PlanRequest(start, **kwargs)),
+            plan_reference(cfgs[n], vehicle, PlanRequest(start, **kwargs)),
+        )
         assert a.chosen == r.chosen and np.array_equal(a.candidates.reason, r.candidates.reason), n
 
     print(

@@ -33,7 +33,7 @@ from controller.baselines.mpc import mpc_trajectory
 from controller.baselines.nmpc import NMPCProblem, nmpc_trajectory
 from controller.baselines.quintic import av_start_state, quintic_trajectory
 from controller.config import load_scenario
-from controller.planning.arrow_cluster import ArrowClusterPlanner
+from controller.planning.arrow_cluster import ArrowClusterPlanner, PlanRequest
 from controller.sumo.road import road_for
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,11 +61,13 @@ def measure(spec: LaneChangeSpec, scenario, *, repeats: int, step_s: float) -> d
 
     def plan() -> object:
         return planner.plan(
-            start,
-            y_target_m=road.main_lane_y_m,
-            x_limit_m=road.ramp_length_m,
-            obstacles=(),
-            desired_speed_mps=sc.av.desired_speed_mps,
+            PlanRequest(
+                start,
+                y_target_m=road.main_lane_y_m,
+                x_limit_m=road.ramp_length_m,
+                obstacles=(),
+                desired_speed_mps=sc.av.desired_speed_mps,
+            )
         )
 
     n = len(sample_times(spec.duration_s, step_s=step_s)) - 1

@@ -98,11 +98,11 @@ class AVConfig:
 class IDMConfig:
     """Car following on the ramp before the decision (Treiber's IDM)."""
 
-    max_accel_mps2: float = _f(1.5, 0.1, 10.0)
-    comfort_decel_mps2: float = _f(2.0, 0.1, 10.0)
-    time_headway_s: float = _f(1.2, 0.1, 5.0)
-    min_gap_m: float = _f(2.0, 0.0, 20.0)
-    delta: float = _f(4.0, 1.0, 10.0)
+    max_accel_mps2: float = _f(1.5, 0.1, 10.0)  # Treiber's a
+    comfort_decel_mps2: float = _f(2.0, 0.1, 10.0)  # b
+    time_headway_s: float = _f(1.2, 0.1, 5.0)  # T
+    min_gap_m: float = _f(2.0, 0.0, 20.0)  # s0, the gap kept at a standstill
+    delta: float = _f(4.0, 1.0, 10.0)  # the acceleration exponent
     ramp_end_stop_margin_m: float = _f(
         15.0, 0.5, 100.0
     )  # where the AV stops short of the ramp end: room to merge from a stop

@@ -22,7 +22,7 @@ import numpy as np
 from controller.baselines.common import LaneChangeSpec, Stopwatch, Trajectory, TrajectoryError, sample_times
 from controller.domain.bicycle import xt_start, yx_start
 from controller.planning import quintic as quintic_core
-from controller.planning.arrow_cluster import ArrowClusterPlanner, Plan, QuinticTrajectory
+from controller.planning.arrow_cluster import ArrowClusterPlanner, Plan, PlanRequest, QuinticTrajectory
 
 if TYPE_CHECKING:
     from controller.config import Scenario
@@ -107,11 +107,13 @@ def plan_without_traffic(
     planner = ArrowClusterPlanner(scenario.planner, scenario.vehicle)
     with Stopwatch() as sw:
         plan = planner.plan(
-            start,
-            y_target_m=road.main_lane_y_m,
-            x_limit_m=road.ramp_length_m if x_limit_m is None else x_limit_m,
-            obstacles=(),
-            desired_speed_mps=scenario.av.desired_speed_mps,
-            v_end_mps=end_speed_mps(scenario, start.speed_mps),
+            PlanRequest(
+                start,
+                y_target_m=road.main_lane_y_m,
+                x_limit_m=road.ramp_length_m if x_limit_m is None else x_limit_m,
+                obstacles=(),
+                desired_speed_mps=scenario.av.desired_speed_mps,
+                v_end_mps=end_speed_mps(scenario, start.speed_mps),
+            )
         )
     return plan, sw.elapsed_s

@@ -57,7 +57,7 @@ from controller.planning.decision import (
     ramp_leader_accel,
     select_gap,
 )
-from controller.planning.plan import Plan, QuinticTrajectory
+from controller.planning.plan import Plan, PlanRequest, QuinticTrajectory
 
 ACCEL_AVERAGE_S = 0.5  # neighbours' accelerations are averaged over this (Krauss dawdles every step)
 # An AV standing in the ramp lane whose search for a plan failed seeks one again after this, or at
@@ -330,7 +330,7 @@ class ProposedMethod(Method):
         banded = min(max(v_slot, v - p.v_end_band_mps), v + p.v_end_band_mps)
         plan: Plan | None = None
         for v_end in dict.fromkeys((v_slot, banded)):
-            plan = planner.plan(
+            request = PlanRequest(
                 self.state,
                 y_target_m=y_target_m,
                 x_limit_m=x_limit_m,
@@ -339,8 +339,8 @@ class ProposedMethod(Method):
                 t_now_s=snap.t_rel_s,
                 v_end_mps=v_end,
                 clear_y_m=clear if side > 0 else None,
-                score_undrivable=False,  # only a plan that succeeds is kept (the first one for Figs 2-3)
             )
+            plan = planner.plan(request, score_undrivable=False)  # only a plan that succeeds is kept
             if plan.ok:
                 break
         assert plan is not None  # the loop runs at least once

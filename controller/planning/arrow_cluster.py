@@ -86,6 +86,7 @@ from controller.planning.plan import (
     CandidateTable,
     ClusterGrid,
     Plan,
+    PlanRequest,
     QuinticTrajectory,
     crossing_bound,
     gap_conflict,
@@ -101,6 +102,7 @@ __all__ = [
     "CandidateTable",
     "ClusterGrid",
     "Plan",
+    "PlanRequest",
     "QuinticTrajectory",
     "REASONS",
     "RISK_MIN_DISTANCE",
@@ -329,31 +331,21 @@ class ArrowClusterPlanner:
         self._obs_lhs = np.empty((count, self._kx, self._n_cols), dtype=self._dt)
         self._obs_cap = count
 
-    def plan(
-        self,
-        start: VehicleState,
-        *,
-        y_target_m: float,
-        x_limit_m: float,
-        obstacles: Sequence[Neighbour],
-        desired_speed_mps: float,
-        t_now_s: float = 0.0,
-        v_end_mps: float | None = None,
-        clear_y_m: float | None = None,
-        score_undrivable: bool = True,
-    ) -> Plan:
-        """Sample, build, score and check all M x N candidates from ``start``; pick the cheapest feasible.
+    def plan(self, request: PlanRequest, *, score_undrivable: bool = True) -> Plan:
+        """Sample, build, score and check all M x N candidates for ``request``; pick the cheapest feasible.
 
-        ``x_limit_m``: absolute x the manoeuvre must end by (x_s + x_e <= x_limit; ``inf``: no limit).
-        ``clear_y_m``: when given, a candidate need not end by ``x_limit_m``; it must only
-        have crossed ``clear_y_m`` (toward ``y_target_m``) there, e.g. the AV's body is out
-        of the ramp lane when that lane ends (see :func:`controller.planning.plan.x_limit_fails`).
-        ``v_end_mps``: the x-t end speed (eq. 7's v_comfort; default the configured one).
-        ``obstacles``: every vehicle to avoid (FV, RV, leaders ...), predicted over the horizon.
         ``score_undrivable=False``: when no candidate passes the kinematic checks, skip the traffic
         stage (the plan fails either way, with the same reasons; U_risk is then NaN). A caller that
         keeps only plans that succeed (the control loop) saves the obstacle work.
         """
+        start, y_target_m, x_limit_m, clear_y_m = (
+            request.start,
+            request.y_target_m,
+            request.x_limit_m,
+            request.clear_y_m,
+        )
+        obstacles, desired_speed_mps, t_now_s = request.obstacles, request.desired_speed_mps, request.t_now_s
+        v_end_mps = request.v_end_mps
         v1 = self.cfg.v_comfort_mps if v_end_mps is None else v_end_mps
         vals = (
             start.x_m,

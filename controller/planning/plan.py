@@ -275,6 +275,23 @@ class CandidateTable:
         return column.reshape(self.shape)
 
 
+@dataclass(frozen=True)
+class PlanRequest:
+    """What one plan is asked: a lane change from ``start`` onto the lane centred at
+    ``y_target_m`` (eqs 5-11), among ``obstacles``."""
+
+    start: VehicleState
+    y_target_m: float
+    x_limit_m: float  # absolute x the manoeuvre must end by (x_s + x_e <= x_limit; inf: no limit)
+    obstacles: Sequence[Neighbour]  # every vehicle to avoid (FV, RV, leaders ...), predicted over the horizon
+    desired_speed_mps: float  # eq. 10's V_des
+    t_now_s: float = 0.0  # the time the plan starts at (its trajectory's t = 0)
+    v_end_mps: float | None = None  # the x-t end speed (eq. 7's v_comfort; None: the configured one)
+    # When given, a candidate need not end by x_limit_m; it must only have crossed this y (toward
+    # y_target_m) there, e.g. the AV's body is out of the ramp lane when that lane ends (x_limit_fails).
+    clear_y_m: float | None = None
+
+
 @dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class Plan:
     """Result of :meth:`ArrowClusterPlanner.plan`."""

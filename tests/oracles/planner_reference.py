@@ -29,20 +29,19 @@ the result types, so agreement between the two checks the vectorisation.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 
 from controller.config import PlannerConfig, VehicleConfig
 from controller.domain.bicycle import Limits, motion_along_path, steer_rate_along_path, xt_start, yx_start
 from controller.domain.prediction import predict
-from controller.domain.state import Neighbour, VehicleState
 from controller.planning import quintic
 from controller.planning.plan import (
     REASONS,
     CandidateTable,
     ClusterGrid,
     Plan,
+    PlanRequest,
     QuinticTrajectory,
     crossing_bound,
     gap_conflict,
@@ -195,15 +194,8 @@ def arc_length(a: np.ndarray, x_e: float, grid: ClusterGrid) -> float:
 def plan_reference(
     planner: PlannerConfig,
     vehicle: VehicleConfig,
-    start: VehicleState,
+    request: PlanRequest,
     *,
-    y_target_m: float,
-    x_limit_m: float,
-    obstacles: Sequence[Neighbour],
-    desired_speed_mps: float,
-    t_now_s: float = 0.0,
-    v_end_mps: float | None = None,
-    clear_y_m: float | None = None,
     samples: tuple[np.ndarray, np.ndarray] | None = None,
     max_steer_rate_radps: float = math.inf,
 ) -> Plan:
@@ -213,6 +205,13 @@ def plan_reference(
     stages can be compared on the very candidates another planner sampled (the risk term of
     a candidate passing an obstacle is ill-conditioned: a 1e-12 s difference in T moves it by
     1e-9 relative)."""
+    start, y_target_m, x_limit_m, clear_y_m = request.start, request.y_target_m, request.x_limit_m, request.clear_y_m
+    obstacles, desired_speed_mps, t_now_s, v_end_mps = (
+        request.obstacles,
+        request.desired_speed_mps,
+        request.t_now_s,
+        request.v_end_mps,
+    )
     grid = ClusterGrid.from_config(planner)
     limits = Limits.from_config(vehicle, max_steer_rate_radps=max_steer_rate_radps)
     L, vd = vehicle.wheelbase_m, desired_speed_mps

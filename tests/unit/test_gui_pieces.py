@@ -105,16 +105,18 @@ def test_the_fake_canvas_and_sim_implement_the_canvas_protocol():
 
 def _plan(paper, road, x_m: float):
     from controller.domain.state import VehicleState
-    from controller.planning.arrow_cluster import ArrowClusterPlanner
+    from controller.planning.arrow_cluster import ArrowClusterPlanner, PlanRequest
 
     planner = ArrowClusterPlanner(paper.planner, paper.vehicle)
     start = VehicleState(x_m=x_m, y_m=road.ramp_lane_y_m, heading_rad=0.0, speed_mps=23.0)
     plan = planner.plan(
-        start,
-        y_target_m=road.main_lane_y_m,
-        x_limit_m=road.ramp_length_m,
-        obstacles=[],
-        desired_speed_mps=paper.av.desired_speed_mps,
+        PlanRequest(
+            start,
+            y_target_m=road.main_lane_y_m,
+            x_limit_m=road.ramp_length_m,
+            obstacles=[],
+            desired_speed_mps=paper.av.desired_speed_mps,
+        )
     )
     assert plan.ok
     return plan

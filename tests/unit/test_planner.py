@@ -14,7 +14,7 @@ from controller.domain.bicycle import Limits
 from controller.domain.state import Neighbour, VehicleState
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
-from controller.planning.arrow_cluster import REASONS, ArrowClusterPlanner, QuinticTrajectory
+from controller.planning.arrow_cluster import REASONS, ArrowClusterPlanner, PlanRequest, QuinticTrajectory
 from controller.planning.plan import ClusterGrid, paper_grid
 from tests.oracles.planner_reference import candidate_motion, candidate_steer_rate, end_distance_limit, plan_reference
 
@@ -56,7 +56,7 @@ def _dense_arc_length(a, x_e):
 
 def test_boundary_conditions_hold_for_every_candidate():
     planner = ArrowClusterPlanner(PlannerConfig(), VEH)
-    plan = planner.plan(MIDWAY, **_kwargs(TRAFFIC))
+    plan = planner.plan(PlanRequest(MIDWAY, **_kwargs(TRAFFIC)))
     c = plan.candidates
     M, N = c.shape
     assert (M, N) == (20, 20)
@@ -96,7 +96,7 @@ def test_sampled_candidates_can_be_driven(cfg, start):
     """Every candidate's x-t profile keeps speed and acceleration within the limits at the
     samples (the band), and the band spans braking and accelerating lane changes."""
     dense = dataclasses.replace(cfg, num_d=10, num_t=8)
-    plan = ArrowClusterPlanner(dense, VEH).plan(start, **_kwargs(v_end_mps=start.speed_mps + 1.0))
+    plan = ArrowClusterPlanner(dense, VEH).plan(PlanRequest(start, **_kwargs(v_end_mps=start.speed_mps + 1.0)))
     c = plan.candidates
     tol = 1e-6
     for i in range(c.m.size):
@@ -122,7 +122,9 @@ def test_feasible_candidates_respect_the_limits_when_sampled_densely():
     for cfg in (PlannerConfig(), dataclasses.replace(PlannerConfig(), xt_end_speed="free")):
         planner = ArrowClusterPlanner(cfg, VEH, max_steer_rate_radps=rate_limit)
         for start in (RAMP_START, MIDWAY, dataclasses.replace(RAMP_START, speed_mps=8.0)):
-            plan = planner.plan(start, **_kwargs(x_limit_m=math.inf, v_end_mps=min(24.0, start.speed_mps + 3)))
+            plan = planner.plan(
+                PlanRequest(start, **_kwargs(x_limit_m=math.inf, v_end_mps=min(24.0, start.speed_mps + 3)))
+            )
             c = plan.candidates
             assert c.feasible.mean() > 0.4
             bitten += plan.reasons["steer_rate"]
@@ -143,7 +145,9 @@ def test_an_undrivable_start_gets_the_printed_grid_and_no_plan():
     """At 33 m/s (the top speed) asked to end at 1 m/s within 6 s, no end distance keeps the
     limits: the candidates are eq. 6's grid as printed and all fail."""
     cfg = dataclasses.replace(SMALL, t_max_s=4.0)
-    plan = ArrowClusterPlanner(cfg, VEH).plan(dataclasses.replace(RAMP_START, speed_mps=33.0), **_kwargs(v_end_mps=1.0))
+    plan = ArrowClusterPlanner(cfg, VEH).plan(
+        PlanRequest(dataclasses.replace(RAMP_START, speed_mps=33.0), **_kwargs(v_end_mps=1.0))
+    )
     x_e, t_e = paper_grid(cfg)
     np.testing.assert_allclose(plan.candidates.grid("x_end_m")[:, 0], x_e)
     np.testing.assert_allclose(plan.candidates.grid("t_end_s"), t_e)
@@ -159,7 +163,7 @@ def test_both_gaps_are_candidates_and_the_checks_pick():
 
     def plan_with_fv_at(gap):
         fv = _nb("fv", 1, gap, 0.0, start.speed_mps)
-        plan = planner.plan(start, **_kwargs([fv], x_limit_m=math.inf, v_end_mps=start.speed_mps))
+        plan = planner.plan(PlanRequest(start, **_kwargs([fv], x_limit_m=math.inf, v_end_mps=start.speed_mps)))
         c = plan.candidates
         return plan, c.x_end_m > gap + start.speed_mps * c.t_end_s  # ends ahead of the FV
 
@@ -180,7 +184,7 @@ def test_both_gaps_are_candidates_and_the_checks_pick():
 
 def test_closed_form_losses_equal_quadrature():
     cfg = SMALL
-    plan = ArrowClusterPlanner(cfg, VEH).plan(MIDWAY, **_kwargs())
+    plan = ArrowClusterPlanner(cfg, VEH).plan(PlanRequest(MIDWAY, **_kwargs()))
     c = plan.candidates
     for idx in (0, 11, c.m.size - 1):
         a, b = c.yx_coeffs[c.m[idx]], c.xt_coeffs[idx]
@@ -212,7 +216,9 @@ def test_arc_length_matches_a_dense_integral_even_for_steep_short_lane_changes()
     slow = dataclasses.replace(PlannerConfig(), d_min_m=5.0, d_max_m=45.0)
     worst_approx = 0.0
     for cfg, start in ((PlannerConfig(), RAMP_START), (slow, dataclasses.replace(RAMP_START, speed_mps=1.0))):
-        plan = ArrowClusterPlanner(cfg, VEH).plan(start, **_kwargs(x_limit_m=math.inf, v_end_mps=start.speed_mps + 3))
+        plan = ArrowClusterPlanner(cfg, VEH).plan(
+            PlanRequest(start, **_kwargs(x_limit_m=math.inf, v_end_mps=start.speed_mps + 3))
+        )
         c = plan.candidates
         for m in range(c.shape[0]):
             idx = m * c.shape[1]
@@ -227,7 +233,7 @@ def test_u_yx_has_an_interior_minimum_in_x_e_and_the_printed_length_term_has_non
     """From the ramp centre at 22 m/s: U_yx over the band's end distances falls, then rises
     (its minimum strictly inside); with the printed first term int y'^2 dx instead of the arc
     length it would only fall (the longest candidate always wins)."""
-    plan = ArrowClusterPlanner(PlannerConfig(), VEH).plan(RAMP_START, **_kwargs(x_limit_m=math.inf))
+    plan = ArrowClusterPlanner(PlannerConfig(), VEH).plan(PlanRequest(RAMP_START, **_kwargs(x_limit_m=math.inf)))
     c = plan.candidates
     N = c.shape[1]
     u_yx, x_e = c.U_yx[::N], c.x_end_m[::N]
@@ -278,10 +284,12 @@ def test_weights_follow_the_stated_principle(which, paper):
 
 def test_risk_grows_as_the_fv_closes_in():
     planner = ArrowClusterPlanner(SMALL, VEH)
-    smooth = planner.plan(RAMP_START, **_kwargs()).chosen  # the pick without traffic (same grid: no obstacle enters it)
+    smooth = planner.plan(
+        PlanRequest(RAMP_START, **_kwargs())
+    ).chosen  # the pick without traffic (same grid: no obstacle enters it)
     chosen_risk, best = [], []
     for gap in (40.0, 30.0, 22.0, 15.0, 10.0, 6.0):
-        plan = planner.plan(RAMP_START, **_kwargs([_nb("fv", 1, RAMP_START.x_m + gap, 0.0, 22.0)]))
+        plan = planner.plan(PlanRequest(RAMP_START, **_kwargs([_nb("fv", 1, RAMP_START.x_m + gap, 0.0, 22.0)])))
         chosen_risk.append(plan.candidates.U_risk[smooth])
         best.append(plan.candidates.U_risk.min())
     assert np.all(np.diff(chosen_risk) > 0)
@@ -293,7 +301,7 @@ def test_risk_grows_as_the_fv_closes_in():
 def test_without_traffic_the_cheapest_feasible_candidate_wins_inside_the_grid():
     cfg = PlannerConfig()
     for start in (RAMP_START, dataclasses.replace(RAMP_START, speed_mps=18.0), MIDWAY):
-        plan = ArrowClusterPlanner(cfg, VEH).plan(start, **_kwargs(x_limit_m=math.inf))
+        plan = ArrowClusterPlanner(cfg, VEH).plan(PlanRequest(start, **_kwargs(x_limit_m=math.inf)))
         c = plan.candidates
         assert plan.ok and np.all(c.U_risk == 0.0)
         smooth = cfg.w_yx * c.U_yx + cfg.w_xt * c.U_xt
@@ -311,12 +319,12 @@ def test_candidates_end_within_the_x_limit_and_none_when_nothing_fits():
     candidate is spent beyond it); with 5 m left nothing can be driven, and every candidate
     (eq. 6's printed grid) fails on it."""
     planner = ArrowClusterPlanner(SMALL, VEH)
-    free = planner.plan(RAMP_START, **_kwargs(x_limit_m=math.inf)).candidates
-    plan = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 100.0))
+    free = planner.plan(PlanRequest(RAMP_START, **_kwargs(x_limit_m=math.inf))).candidates
+    plan = planner.plan(PlanRequest(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 100.0)))
     c = plan.candidates
     assert free.x_end_m.max() > 100.0 >= c.x_end_m.max()
     assert plan.ok and plan.reasons["x_limit"] == 0
-    none = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 5.0))
+    none = planner.plan(PlanRequest(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + 5.0)))
     assert not none.ok and none.trajectory is None and none.chosen is None
     assert none.reasons["x_limit"] == c.m.size
 
@@ -330,7 +338,7 @@ def test_the_end_distances_stop_at_the_x_limit_and_none_is_spent_beyond_it():
     M, N = SMALL.num_d, SMALL.num_t
 
     def far_edge(room: float) -> tuple[float, np.ndarray]:
-        c = planner.plan(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + room)).candidates
+        c = planner.plan(PlanRequest(RAMP_START, **_kwargs(x_limit_m=RAMP_START.x_m + room))).candidates
         x = c.x_end_m[::N]
         return x[-1] + (x[-1] - x[0]) / (2 * (M - 1)), c.reason  # the last centre plus half a bin
 
@@ -351,13 +359,13 @@ def test_the_steering_limit_is_the_curvature_of_the_path(dtype):
     start = dataclasses.replace(RAMP_START, speed_mps=10.0)
     loose = dataclasses.replace(VEH, max_accel_mps2=15.0, max_decel_mps2=15.0, max_lat_accel_mps2=15.0)
     kw = _kwargs(v_end_mps=10.0)
-    c = ArrowClusterPlanner(cfg, loose, sample_dtype=dtype).plan(start, **kw).candidates
+    c = ArrowClusterPlanner(cfg, loose, sample_dtype=dtype).plan(PlanRequest(start, **kw)).candidates
     x = quintic.evaluate(c.xt_coeffs[0], c.t_end_s[0] * np.linspace(0.0, 1.0, cfg.risk_samples))
     yp, ypp = (quintic.evaluate(c.yx_coeffs[0], x, order=r) for r in (1, 2))
     peak = np.abs(ypp / (1.0 + yp**2) ** 1.5).max()
     for factor, fails in ((1.03, False), (0.97, True)):
         veh = dataclasses.replace(loose, max_steer_rad=math.atan(factor * peak * VEH.wheelbase_m))
-        reason = ArrowClusterPlanner(cfg, veh, sample_dtype=dtype).plan(start, **kw).candidates.reason[0]
+        reason = ArrowClusterPlanner(cfg, veh, sample_dtype=dtype).plan(PlanRequest(start, **kw)).candidates.reason[0]
         assert (REASONS[reason] == "curvature") == fails, (factor, REASONS[reason])
 
 
@@ -366,8 +374,8 @@ def test_ramp_end_needs_only_the_crossing_of_the_lane_line():
     whose curve just reaches the line there; the check stays exact on either side of it."""
     planner = ArrowClusterPlanner(SMALL, VEH)
     limit = RAMP_START.x_m + 80.0
-    strict = planner.plan(RAMP_START, **_kwargs(x_limit_m=limit)).candidates
-    crossing = planner.plan(RAMP_START, **_kwargs(x_limit_m=limit, clear_y_m=-0.75))
+    strict = planner.plan(PlanRequest(RAMP_START, **_kwargs(x_limit_m=limit))).candidates
+    crossing = planner.plan(PlanRequest(RAMP_START, **_kwargs(x_limit_m=limit, clear_y_m=-0.75)))
     c = crossing.candidates
     assert strict.x_end_m.max() <= 80.0 < c.x_end_m.max()
     late = RAMP_START.x_m + c.x_end_m > limit
@@ -386,7 +394,7 @@ def test_ramp_end_needs_only_the_crossing_of_the_lane_line():
 
 
 def test_end_speed_override_sets_the_x_t_end_condition():
-    plan = ArrowClusterPlanner(SMALL, VEH).plan(RAMP_START, **_kwargs(v_end_mps=19.0))
+    plan = ArrowClusterPlanner(SMALL, VEH).plan(PlanRequest(RAMP_START, **_kwargs(v_end_mps=19.0)))
     assert plan.ok and plan.trajectory.v_end_mps == 19.0
     b = plan.trajectory.b
     assert np.polynomial.polynomial.polyval(
@@ -395,7 +403,7 @@ def test_end_speed_override_sets_the_x_t_end_condition():
 
 
 def test_free_end_speed_is_the_minimum_jerk_profile_of_each_x_e_and_t():
-    plan = ArrowClusterPlanner(FREE, VEH).plan(MIDWAY, **_kwargs(v_end_mps=5.0))  # v_end_mps is not used
+    plan = ArrowClusterPlanner(FREE, VEH).plan(PlanRequest(MIDWAY, **_kwargs(v_end_mps=5.0)))  # v_end_mps is not used
     c = plan.candidates
     v0 = MIDWAY.speed_mps * math.cos(MIDWAY.heading_rad)
     assert plan.ok
@@ -409,13 +417,13 @@ def test_free_end_speed_is_the_minimum_jerk_profile_of_each_x_e_and_t():
 
 def test_stopped_vehicle_in_the_target_lane_blocks_every_candidate():
     stopped = _nb("stopped", 1, RAMP_START.x_m + 60.0, 0.0, 0.0)
-    plan = ArrowClusterPlanner(PlannerConfig(), VEH).plan(RAMP_START, **_kwargs([stopped]))
+    plan = ArrowClusterPlanner(PlannerConfig(), VEH).plan(PlanRequest(RAMP_START, **_kwargs([stopped])))
     assert not plan.ok
     assert plan.reasons["collision"] > 0 and plan.reasons["ok"] == 0
     assert sum(plan.reasons.values()) == 400
     # the loop then heads back to the ramp-lane centre with the same planner
     back = ArrowClusterPlanner(PlannerConfig(), VEH).plan(
-        MIDWAY, **_kwargs(y_target_m=-3.5, x_limit_m=math.inf, t_now_s=12.0)
+        PlanRequest(MIDWAY, **_kwargs(y_target_m=-3.5, x_limit_m=math.inf, t_now_s=12.0))
     )
     assert back.ok
     tr = back.trajectory
@@ -429,7 +437,7 @@ def test_stopped_vehicle_in_the_target_lane_blocks_every_candidate():
 
 
 def test_trajectory_sample_starts_at_the_state_and_holds_v_comfort_after_t():
-    plan = ArrowClusterPlanner(PlannerConfig(), VEH).plan(MIDWAY, **_kwargs(t_now_s=3.0))
+    plan = ArrowClusterPlanner(PlannerConfig(), VEH).plan(PlanRequest(MIDWAY, **_kwargs(t_now_s=3.0)))
     tr = plan.trajectory
     s0 = tr.sample(0.0)
     for f in ("x_m", "y_m", "heading_rad", "speed_mps", "accel_mps2", "steer_rad"):
@@ -448,11 +456,11 @@ def test_trajectory_sample_starts_at_the_state_and_holds_v_comfort_after_t():
 def test_replanning_from_a_sampled_state_continues_every_derivative():
     """State -> eq. 7 -> quintic -> state is lossless (and needs the sign fix in x'')."""
     planner = ArrowClusterPlanner(SMALL, VEH)
-    tr = planner.plan(RAMP_START, **_kwargs()).trajectory
+    tr = planner.plan(PlanRequest(RAMP_START, **_kwargs())).trajectory
     t = 0.37 * tr.t_end_s
     state = tr.sample(t)
     xr = quintic.evaluate(tr.b, t)
-    new = planner.plan(state, **_kwargs()).candidates
+    new = planner.plan(PlanRequest(state, **_kwargs())).candidates
     ev = quintic.evaluate
     np.testing.assert_allclose(ev(new.xt_coeffs, 0.0, 1), ev(tr.b, t, 1), atol=1e-9)
     np.testing.assert_allclose(ev(new.xt_coeffs, 0.0, 2), ev(tr.b, t, 2), atol=1e-9)
@@ -461,7 +469,7 @@ def test_replanning_from_a_sampled_state_continues_every_derivative():
 
 
 def test_candidate_table_frame_and_paths():
-    plan = ArrowClusterPlanner(SMALL, VEH).plan(RAMP_START, **_kwargs(TRAFFIC))
+    plan = ArrowClusterPlanner(SMALL, VEH).plan(PlanRequest(RAMP_START, **_kwargs(TRAFFIC)))
     df = candidates_frame(plan.candidates)
     M, N = plan.candidates.shape
     assert len(df) == M * N and list(df.columns) == list(plan.candidates.COLUMNS)
@@ -477,7 +485,9 @@ def test_candidate_table_frame_and_paths():
 
 def test_rejects_non_finite_input():
     with pytest.raises(ValueError):
-        ArrowClusterPlanner(SMALL, VEH).plan(dataclasses.replace(RAMP_START, speed_mps=math.nan), **_kwargs())
+        ArrowClusterPlanner(SMALL, VEH).plan(
+            PlanRequest(dataclasses.replace(RAMP_START, speed_mps=math.nan), **_kwargs())
+        )
 
 
 def test_the_short_cluster_built_by_replace_plans_from_a_stop():
@@ -488,7 +498,9 @@ def test_the_short_cluster_built_by_replace_plans_from_a_stop():
         p, d_min_m=p.slow_d_min_m, d_max_m=p.slow_d_max_m, t_max_s=p.slow_t_max_s, v_end_band_mps=p.slow_v_end_band_mps
     )
     stop = VehicleState(x_m=160.0, y_m=-3.5, heading_rad=0.0, speed_mps=0.0)
-    plan = ArrowClusterPlanner(slow, VEH).plan(stop, **_kwargs(x_limit_m=179.0, v_end_mps=5.0, clear_y_m=-0.75))
+    plan = ArrowClusterPlanner(slow, VEH).plan(
+        PlanRequest(stop, **_kwargs(x_limit_m=179.0, v_end_mps=5.0, clear_y_m=-0.75))
+    )
     assert plan.ok
     c = plan.candidates
     assert p.slow_d_min_m <= c.x_end_m.min() and c.x_end_m.max() <= p.slow_d_max_m
@@ -559,16 +571,16 @@ def test_vectorised_matches_reference_loop(scene, dtype, variant):
         kw.update(x_limit_m=start.x_m + 70.0, clear_y_m=-0.75, v_end_mps=start.speed_mps)
     if variant == "short_cluster":  # as the proposed method plans it (v_end: the start speed + the band)
         kw.update(v_end_mps=start.speed_mps + cfg.v_end_band_mps)
-    vec = ArrowClusterPlanner(cfg, VEH, sample_dtype=dtype, **rate).plan(start, **kw)
+    vec = ArrowClusterPlanner(cfg, VEH, sample_dtype=dtype, **rate).plan(PlanRequest(start, **kw))
     vc = vec.candidates
     # stage 1 (sampling) on its own; the later stages on the candidates the planner sampled, so
     # that rounding in the band arithmetic is not amplified by a near-zero risk distance
-    sampled = plan_reference(cfg, VEH, start, **kw, **rate).candidates
+    sampled = plan_reference(cfg, VEH, PlanRequest(start, **kw), **rate).candidates
     for name in ("x_end_m", "t_end_s"):
         np.testing.assert_allclose(getattr(vc, name), getattr(sampled, name), rtol=1e-9, atol=1e-12, err_msg=name)
     M, N = vc.shape
     ref = plan_reference(
-        cfg, VEH, start, **kw, **rate, samples=(vc.x_end_m[::N].copy(), vc.t_end_s.reshape(M, N).copy())
+        cfg, VEH, PlanRequest(start, **kw), **rate, samples=(vc.x_end_m[::N].copy(), vc.t_end_s.reshape(M, N).copy())
     )
     np.testing.assert_array_equal(vc.reason, ref.candidates.reason)
     assert vec.reasons == ref.reasons
@@ -620,8 +632,8 @@ def test_property_equals_the_reference_loop_on_random_scenes(start, obstacles, f
     no NaN anywhere, and the float32 planner never chooses a candidate the loop rejects."""
     cfg = FREE if free else SMALL
     kw = _kwargs(obstacles, v_end_mps=v_end)
-    plan = _planner(cfg, np.float64).plan(start, **kw)
-    ref = plan_reference(cfg, VEH, start, **kw)
+    plan = _planner(cfg, np.float64).plan(PlanRequest(start, **kw))
+    ref = plan_reference(cfg, VEH, PlanRequest(start, **kw))
     c = plan.candidates
     np.testing.assert_array_equal(c.reason, ref.candidates.reason)
     assert plan.chosen == ref.chosen
@@ -629,7 +641,7 @@ def test_property_equals_the_reference_loop_on_random_scenes(start, obstacles, f
         assert np.all(np.isfinite(getattr(c, name))), name
     assert sum(plan.reasons.values()) == c.m.size
     assert plan.ok == bool(c.feasible.any())
-    fast = _planner(cfg, np.float32).plan(start, **kw)
+    fast = _planner(cfg, np.float32).plan(PlanRequest(start, **kw))
     if fast.ok:
         assert ref.candidates.feasible[fast.chosen], REASONS[ref.candidates.reason[fast.chosen]]
         for t in np.linspace(0.0, fast.trajectory.t_end_s + 1.0, 7):
@@ -654,7 +666,7 @@ def _candidate_trajectory(plan, idx):
 def test_is_safe_agrees_with_the_planners_collision_flags():
     planner = ArrowClusterPlanner(PlannerConfig(), VEH)
     obstacles = [_nb("fv", 1, 75.0, 0.0, 22.0), _nb("rv", 0, 10.0, -3.5, 22.0)]  # some safe, some not
-    plan = planner.plan(RAMP_START, **_kwargs(obstacles))
+    plan = planner.plan(PlanRequest(RAMP_START, **_kwargs(obstacles)))
     assert plan.ok
     assert planner.is_safe(plan.trajectory, t_from_s=0.0, obstacles=obstacles)
     collide = np.flatnonzero(plan.candidates.reason == REASONS.index("collision"))
@@ -670,7 +682,7 @@ def test_is_safe_agrees_with_the_planners_collision_flags():
 
 
 def test_vectorised_motion_matches_sample_and_the_plan_summary():
-    plan = ArrowClusterPlanner(SMALL, VEH).plan(MIDWAY, **_kwargs())
+    plan = ArrowClusterPlanner(SMALL, VEH).plan(PlanRequest(MIDWAY, **_kwargs()))
     tr = plan.trajectory
     t = np.array([0.0, 0.3, 0.5 * tr.t_end_s, tr.t_end_s, tr.t_end_s + 2.0])
     x, y, v = tr.motion(t)
@@ -688,10 +700,10 @@ def test_vectorised_motion_matches_sample_and_the_plan_summary():
 
 def test_infinite_x_limit_means_no_limit():
     planner = ArrowClusterPlanner(SMALL, VEH)
-    plan = planner.plan(RAMP_START, **_kwargs(x_limit_m=math.inf))
+    plan = planner.plan(PlanRequest(RAMP_START, **_kwargs(x_limit_m=math.inf)))
     assert plan.reasons["x_limit"] == 0 and plan.ok
     with pytest.raises(ValueError):
-        planner.plan(RAMP_START, **_kwargs(x_limit_m=math.nan))
+        planner.plan(PlanRequest(RAMP_START, **_kwargs(x_limit_m=math.nan)))
 
 
 @pytest.mark.parametrize("count", [1, 4, 5, 9])
@@ -700,8 +712,8 @@ def test_reused_buffers_do_not_leak_between_plans(count):
     obstacles = [_nb(f"o{i}", i % 2, 30.0 + 9.0 * i, -3.5 * (1 - i % 2), 19.0 + 0.5 * i) for i in range(count)]
     planner = ArrowClusterPlanner(SMALL, VEH, sample_dtype=np.float64)
     for start, obs in ((MIDWAY, obstacles), (RAMP_START, obstacles[:1]), (MIDWAY, obstacles), (RAMP_START, [])):
-        vec = planner.plan(start, **_kwargs(obs))
-        ref = plan_reference(SMALL, VEH, start, **_kwargs(obs))
+        vec = planner.plan(PlanRequest(start, **_kwargs(obs)))
+        ref = plan_reference(SMALL, VEH, PlanRequest(start, **_kwargs(obs)))
         np.testing.assert_array_equal(vec.candidates.reason, ref.candidates.reason)
         np.testing.assert_allclose(vec.candidates.U_total, ref.candidates.U_total, rtol=1e-9)
 
@@ -715,7 +727,7 @@ def test_skipping_the_traffic_stage_when_nothing_is_drivable_decides_the_same(sc
     kw = _kwargs(obstacles)
     kw.update(x_limit_m=start.x_m + x_limit_ahead_m)
     planner = ArrowClusterPlanner(SMALL, VEH)
-    full, lean = planner.plan(start, **kw), planner.plan(start, **kw, score_undrivable=False)
+    full, lean = planner.plan(PlanRequest(start, **kw)), planner.plan(PlanRequest(start, **kw), score_undrivable=False)
     np.testing.assert_array_equal(lean.candidates.reason, full.candidates.reason)
     assert (lean.ok, lean.chosen, lean.reasons) == (full.ok, full.chosen, full.reasons)
     kinematic = np.isin(full.candidates.reason, [REASONS.index(r) for r in REASONS[1:-1]])

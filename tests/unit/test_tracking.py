@@ -8,7 +8,7 @@ import pytest
 
 from controller.domain.state import VehicleState
 from controller.domain.tracking import TrackerGains, track_step, tracking_error
-from controller.planning.arrow_cluster import ArrowClusterPlanner
+from controller.planning.arrow_cluster import ArrowClusterPlanner, PlanRequest
 from controller.planning.plan import QuinticTrajectory
 
 DT = 0.1
@@ -18,11 +18,13 @@ def _lane_change(paper) -> QuinticTrajectory:
     planner = ArrowClusterPlanner(paper.planner, paper.vehicle)
     start = VehicleState(x_m=60.0, y_m=paper.road.ramp_lane_y_m, heading_rad=0.0, speed_mps=22.0)
     plan = planner.plan(
-        start,
-        y_target_m=paper.road.main_lane_y_m,
-        x_limit_m=math.inf,
-        obstacles=[],
-        desired_speed_mps=paper.av.desired_speed_mps,
+        PlanRequest(
+            start,
+            y_target_m=paper.road.main_lane_y_m,
+            x_limit_m=math.inf,
+            obstacles=[],
+            desired_speed_mps=paper.av.desired_speed_mps,
+        )
     )
     assert plan.ok and plan.trajectory is not None
     return plan.trajectory
