@@ -35,20 +35,9 @@ import numpy as np
 from controller.config import PlannerConfig, VehicleConfig
 from controller.domain.bicycle import Limits, motion_along_path, steer_rate_along_path, xt_start, yx_start
 from controller.domain.prediction import predict
+from controller.planning import plan as rules  # the rules the oracle shares with the planner, by name
 from controller.planning import quintic
-from controller.planning.plan import (
-    REASONS,
-    CandidateTable,
-    ClusterGrid,
-    Plan,
-    PlanRequest,
-    QuinticTrajectory,
-    crossing_bound,
-    gap_conflict,
-    paper_grid,
-    risk_term,
-    spread,
-)
+from controller.planning.plan import REASONS, CandidateTable, ClusterGrid, Plan, PlanRequest, QuinticTrajectory
 
 
 def end_speed(planner: PlannerConfig, *, x_e: float, T: float, v0: float, a0: float, v_end: float) -> float:
@@ -78,7 +67,7 @@ def end_distance_limit(
     for x in grid.limit_x_m:
         a = quintic.solve(p0=y_s, v0=yp_s, a0=ypp_s, p1=y_target_m, v1=0.0, a1=0.0, T=float(x))
         margin.append(toward * (float(quintic.evaluate(a, min(max(room_m, 0.0), float(x)))) - clear_y_m))
-    return crossing_bound(grid.limit_x_m, np.array(margin))
+    return rules.crossing_bound(grid.limit_x_m, np.array(margin))
 
 
 def end_distance_interval(
@@ -134,7 +123,7 @@ def sample(
     ]
     drivable = [lo <= hi for lo, hi in bands]
     if not any(drivable):
-        return paper_grid(planner)
+        return rules.paper_grid(planner)
     # far[j]: the farthest end distance of any drivable duration <= T_j;
     # near[j]: the nearest end distance of any drivable duration >= T_j
     far, near = [-np.inf] * J, [np.inf] * J
@@ -142,7 +131,7 @@ def sample(
         far[j] = max(far[j - 1] if j else -np.inf, bands[j][1] if drivable[j] else -np.inf)
     for j in reversed(range(J)):
         near[j] = min(near[j + 1] if j < J - 1 else np.inf, bands[j][0] if drivable[j] else np.inf)
-    x_end = spread(near[0], far[-1], M)
+    x_end = rules.spread(near[0], far[-1], M)
     t_end = np.empty((M, N))
     for m, x_e in enumerate(x_end):
         # the shortest duration that reaches x_e (far crosses it) ...
@@ -151,7 +140,7 @@ def sample(
         # ... and the longest that can still stop short of it (near crosses it)
         j = next(j for j in reversed(range(J)) if near[j] <= x_e)
         t_b = t_j[j] if j == J - 1 else _between(t_j[j], t_j[j + 1], near[j], near[j + 1], x_e)
-        t_end[m] = spread(t_a, t_b, N)
+        t_end[m] = rules.spread(t_a, t_b, N)
     return x_end, t_end
 
 
@@ -263,16 +252,16 @@ def plan_reference(
                 for i in range(len(obstacles)):
                     dx = start.x_m + xr - pred.x_m[i]
                     dy = y - pred.y_m[i]
-                    u_risk += float(risk_term(np.min(planner.p1 * dy**2 + planner.p2 * dx**2)))
+                    u_risk += float(rules.risk_term(np.min(planner.p1 * dy**2 + planner.p2 * dx**2)))
                     common = dict(
                         length_obs_m=pred.length_m[i], width_obs_m=pred.width_m[i], vehicle=vehicle, cfg=planner
                     )
                     # the candidate's samples, then post_horizon_s at its end speed on the target lane
                     hit = hit or bool(
-                        gap_conflict(dx_m=dx, dy_m=dy, v_av_mps=v, v_obs_mps=pred.speed_mps[i], **common).any()
+                        rules.gap_conflict(dx_m=dx, dy_m=dy, v_av_mps=v, v_obs_mps=pred.speed_mps[i], **common).any()
                     )
                     hit = hit or bool(
-                        gap_conflict(
+                        rules.gap_conflict(
                             dx_m=x_post - post.x_m[i],
                             dy_m=y_target_m - post.y_m[i],
                             v_av_mps=v1,
