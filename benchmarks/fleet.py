@@ -147,8 +147,15 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
     stopped = VehicleState(x_m=165.0, y_m=-3.5, heading_rad=0.0, speed_mps=0.0)
     lean = planner.plan(PlanRequest(stopped, obstacles=main_lane, **kw), score_undrivable=False)
     assert not lean.ok and lean.reasons["collision"] == 0  # nothing drivable: the case the skip is for
-    slow = ProposedMethod(sc, road_for(sc)).slow_planner  # the waiting AV's cluster: drivable, so it meets traffic
-    slow_kw = {**kw, "v_end_mps": sc.planner.slow_v_end_band_mps}
+    road = road_for(sc)
+    slow = ProposedMethod(sc, road).slow_planner  # the waiting AV's cluster: drivable, so it meets traffic
+    half_width_m = 0.5 * sc.vehicle.width_m  # the method's ramp-end rule: the body off the ramp lane by its end
+    slow_kw = {
+        **kw,
+        "x_limit_m": road.ramp_length_m - half_width_m,
+        "clear_y_m": road.lane_line_y_m + half_width_m,
+        "v_end_mps": sc.planner.slow_v_end_band_mps,
+    }
     assert slow.plan(PlanRequest(stopped, obstacles=[], **slow_kw)).ok
 
     def in_one_pass() -> object:
