@@ -19,6 +19,10 @@ from controller.errors import SimulationError
 
 SHUTDOWN_TIMEOUT_S = 10.0  # a healthy sumo-gui exits within ~1 s of the close
 START_ATTEMPTS = 3  # a free port may be taken by another program before SUMO binds it
+# A healthy sumo-gui answers traci's first command within ~2 s of its start; now and then it
+# accepts the connection and never answers (traci would wait for ever): then it is ended and
+# started again.
+START_TIMEOUT_S = 15.0
 
 
 @dataclass(frozen=True)
@@ -41,20 +45,29 @@ class SumoProcess:
     proc: subprocess.Popen[bytes]
 
     @classmethod
-    def start(cls, traci: Any, cmd: list[str]) -> SumoProcess:
-        """Start ``cmd`` listening on a free port and connect ``traci`` (the module) to it."""
+    def start(cls, traci: Any, cmd: list[str], *, timeout_s: float = START_TIMEOUT_S) -> SumoProcess:
+        """Start ``cmd`` listening on a free port and connect ``traci`` (the module) to it; an
+        attempt that has not connected and answered within ``timeout_s`` is ended and made again."""
         from sumolib.miscutils import getFreeSocketPort
 
-        for _ in range(START_ATTEMPTS):
+        for attempt in range(START_ATTEMPTS):
             port = getFreeSocketPort()
             proc = subprocess.Popen([*cmd, "--remote-port", str(port)])
+            watchdog = threading.Timer(timeout_s, proc.kill)  # unblocks traci's wait for an answer
+            watchdog.start()
+            # A label per attempt: a connection that failed on its first command stays in traci's
+            # pool under its label (its close fails on the dead socket) and would block that label.
+            label = f"sumo-{port}-{attempt}"
             try:
-                traci.init(port, proc=proc)  # with the process traci stops retrying once it has exited
+                traci.init(port, proc=proc, label=label)  # with the process traci stops retrying once it has exited
                 return cls(proc)
-            except Exception:  # SUMO exited (port taken, bad input) before it accepted the connection
+            except Exception:  # SUMO exited (port taken, bad input, the watchdog) before it answered
                 if proc.poll() is None:
                     proc.kill()
                 proc.wait()
+                _forget_connection(traci, label)
+            finally:
+                watchdog.cancel()
         raise SimulationError(f"SUMO did not accept a connection ({START_ATTEMPTS} attempts)")
 
     def close(self, traci: Any, *, timeout_s: float = SHUTDOWN_TIMEOUT_S) -> Shutdown:
@@ -76,3 +89,12 @@ class SumoProcess:
             code = self.proc.wait()
             watchdog.cancel()
         return Shutdown(ended=ended.is_set(), exit_code=code)
+
+
+def _forget_connection(traci: Any, label: str) -> None:
+    """Close what traci registered under ``label`` before its first command failed, if it can."""
+    if traci.connection.has(label):
+        try:
+            traci.connection.get(label).close(wait=False)
+        except Exception:  # the socket is already gone: the entry stays, under a label never used again
+            pass
