@@ -64,7 +64,7 @@ ACCEL_AVERAGE_S = 0.5  # neighbours' accelerations are averaged over this (Kraus
 # once when a vehicle enters or leaves its sensing range (docs/performance.md, "Fleets": its search
 # is ~3/4 of a waiting AV's cost, and from a standstill the gap it waits for is seconds away)
 WAIT_RETRY_S = 0.5
-STANDING_MPS = 0.1  # standing below this (the summaries' "stopped")
+STANDING_MPS = 0.1  # standing below this (the summaries' "stopped"; the STOP phase)
 
 
 class ProposedMethod(Method):
@@ -188,7 +188,7 @@ class ProposedMethod(Method):
         # a plan made this step starts at the measured state: the reference now (controller/run/vehicle.py)
         now = snap.av if self.plan is not None and self.plan is not plan_before else None
         self.state = self._target = nxt
-        phase = Phase.STOP if self.phase == Phase.RAMP and nxt.speed_mps < 0.1 else self.phase
+        phase = Phase.STOP if self.phase == Phase.RAMP and nxt.speed_mps < STANDING_MPS else self.phase
         return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase, nxt.steer_rad, now)
 
     def _standing(self) -> bool:
@@ -340,7 +340,8 @@ class ProposedMethod(Method):
                 v_end_mps=v_end,
                 clear_y_m=clear if side > 0 else None,
             )
-            plan = planner.plan(request, score_undrivable=False)  # only a plan that succeeds is kept
+            # only a plan that succeeds is kept (the first one for Figs 2-3)
+            plan = planner.plan(request, score_undrivable=False)
             if plan.ok:
                 break
         assert plan is not None  # the loop runs at least once
