@@ -35,6 +35,7 @@ CHOICES = (
     Choice("decision.gap_horizon_s", "the gap the AV takes (the rollouts' time lost), so its speed before the merge"),
     Choice("decision.gap_hysteresis_s", "how often the AV switches gaps: its speed profile before the merge"),
     Choice("decision.gap_margin_m", "how far inside the gap the AV aims: PET and TTC at the merge"),
+    Choice("decision.approach", "the AV's speed before the lane change: decision time, mean speed, first plans"),
     Choice("planner.prediction", "which lane changes are judged safe against the followers: merges, PET, mean speed"),
     Choice("planner.follower.reaction_s", "the follower's predicted reaction: which gaps are accepted, PET"),
     Choice("planner.follower.max_decel_mps2", "how hard a follower is assumed to brake: which gaps are accepted"),

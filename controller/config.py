@@ -119,6 +119,9 @@ class DecisionConfig:
     gap_horizon_s: float = _f(9.5, 0.5, 600.0)  # the gaps' rollouts and their time-lost cost cover this long
     gap_hysteresis_s: float = _f(0.17, 0.0, 100.0)  # another gap is taken only when it loses this much less time
     gap_margin_m: float = _f(2.0, 0.0, 100.0)  # the AV aims this far inside the gap's safe window
+    # how the AV approaches its slot before the lane change (docs/paper-mapping.md, "The gap"): at the
+    # comfort limit, or the least-acceleration profile that is level with the slot at its speed in time
+    approach: str = _f("comfort_limit", choices=("comfort_limit", "least_acceleration"))
 
 
 @dataclass(frozen=True)

@@ -254,8 +254,9 @@ class GapRules:
     accel_mps2: float  # the AV adapts its speed within [-decel, accel] ...
     decel_mps2: float
     max_decel_mps2: float  # ... and brakes harder only for the ramp-lane leader and the ramp end
-    approach_decel_mps2: float  # it closes a distance at most this fast (relative deceleration)
+    approach_decel_mps2: float  # comfort_limit: it closes a distance at most this fast (relative deceleration)
     position_time_s: float  # and closes a small distance error with this time constant
+    approach: str  # the approach law (decision.approach): "comfort_limit" or "least_acceleration"
     length_m: float
     safety_gap_m: float  # the planner's gap rule: gap + time gap x the speed of the one behind
     safety_time_gap_s: float
@@ -291,6 +292,7 @@ class GapRules:
             max_decel_mps2=veh.max_decel_mps2,
             approach_decel_mps2=sc.idm.comfort_decel_mps2,
             position_time_s=sc.idm.time_headway_s,
+            approach=d.approach,
             length_m=veh.length_m,
             safety_gap_m=p.safety_gap_m,
             safety_time_gap_s=p.safety_time_gap_s,
@@ -316,6 +318,12 @@ class GapRules:
         """How long the shortest lane change takes to reach the main lane (lateral overlap): a
         lane change may begin that long before the AV is inside its gap."""
         return _MIN_JERK_OVERLAP * self.lane_change_time_s
+
+    def slot_edge_m(self, lead_x_m: float, lead_length_m: float, slot_speed_mps: float) -> float:
+        """Where the AV's front bumper aims behind a leader whose front bumper is at ``lead_x_m``: the
+        planner's gap rule at the slot's speed, ``margin_m`` inside."""
+        rule = self.safety_gap_m + self.safety_time_gap_s * slot_speed_mps
+        return lead_x_m - lead_length_m - rule - self.margin_m
 
     def last_start_x_m(self, speed_mps: float) -> float:
         """The last front-bumper x from which a lane change at ``speed_mps`` still clears the ramp lane."""
@@ -354,17 +362,63 @@ class GapOption:
         return "" if self.leader is None else self.leader.vid
 
 
+def two_phase_accel(
+    gain_m: float, speed_gain_mps: float, tau_s: float, lo_mps2: float, hi_mps2: float, step_s: float = 0.0
+) -> float:
+    """The mean acceleration over the next ``step_s`` (0: the acceleration now) of the
+    least-acceleration two-phase profile that, ``tau_s`` from now, has moved ``gain_m`` further
+    than at constant speed and is ``speed_gain_mps`` faster.
+
+    Two phases at constant accelerations a1 then a2 (fall back or catch up, then match the speed):
+    ``a1 t1 + a2 t2 = W`` and ``a1 t1^2 / 2 + a1 t1 t2 + a2 t2^2 / 2 = D`` with ``t1 + t2 = tau``.
+    The least peak |a| has a2 = -a1 (``q^2 tau^2 + q (2 tau W - 4 D) - W^2 = 0``, the root whose
+    t1 lies in [0, tau]); a phase beyond [``lo``, ``hi``] is held at its limit and the other one
+    solved (``t1 = (2 D - W tau) / (a1 tau - W)``, ``t2 = (2 D - W tau) / (W - a2 tau)``). When no
+    profile within the limits matches both, the position alone is met, with the first phase at its
+    limit and the second at the opposite one (the speed then differs from the one asked), or, when
+    not even that can be done, the first phase's limit throughout."""
+    a1, t1, a2 = _two_phase(gain_m, speed_gain_mps, tau_s, lo_mps2, hi_mps2)
+    if step_s <= 0.0:
+        return a1 if t1 > 0.0 else a2
+    first = min(max(t1, 0.0), step_s)  # the switch within the step: its mean, not a step late
+    return (a1 * first + a2 * (step_s - first)) / step_s
+
+
+def _two_phase(D: float, W: float, tau: float, lo: float, hi: float) -> tuple[float, float, float]:
+    """(a1, t1, a2) of :func:`two_phase_accel`'s profile."""
+    b = 2.0 * tau * W - 4.0 * D
+    root = math.sqrt(b * b + 4.0 * tau * tau * W * W)
+    if root == 0.0:
+        return 0.0, tau, 0.0
+    q = (-b - math.copysign(root, b)) / (2.0 * tau * tau)
+    if lo <= q <= hi and lo <= -q <= hi:
+        return q, 0.5 * (tau + W / q), -q
+    a1, a2 = min(max(q, lo), hi), min(max(-q, lo), hi)
+    lead = 2.0 * D - W * tau
+    if a1 != q and a1 * tau != W:  # the first phase at its limit, the second solved
+        t1 = lead / (a1 * tau - W)
+        if 0.0 <= t1 < tau and lo <= (W - a1 * t1) / (tau - t1) <= hi:
+            return a1, t1, (W - a1 * t1) / (tau - t1)
+    if a2 != -q and W != a2 * tau:  # the second phase at its limit, the first solved
+        t2 = lead / (W - a2 * tau)
+        if 0.0 <= t2 < tau and lo <= (W - a2 * t2) / (tau - t2) <= hi:
+            return (W - a2 * t2) / (tau - t2), tau - t2, a2
+    # the position only: a1 for t1, then a2, k t1^2 - 2 k tau t1 + a2 tau^2 / 2 - D = 0
+    k = 0.5 * (a2 - a1)
+    disc = tau * tau - (0.5 * a2 * tau * tau - D) / k if k != 0.0 else -1.0
+    if disc < 0.0:
+        return a1, tau, a2
+    return a1, tau - math.sqrt(disc), a2
+
+
 def adapt_accel(
     rules: GapRules, *, x_m: float, speed_mps: float, t_s: float, leader: Car | None, on_ramp: bool
 ) -> float:
-    """The AV's acceleration toward the slot behind ``leader`` (free toward V_des without one).
-
-    The slot's front edge is the planner's gap rule behind the leader, ``gap_margin_m``
-    inside; the AV's reference speed is the leader's plus what closes the distance to that
-    edge, linearly (``position_time_s``) for small distances and at ``approach_decel_mps2``
-    for large ones, within [0, V_des]; the acceleration tracks it with a quarter of that time
-    constant (the two loops are then critically damped), within the adaptation limits.
-    """
+    """The AV's acceleration at ``t_s`` toward the slot behind ``leader`` (free toward V_des without
+    one), by the approach law ``rules.approach``: :func:`_accel_toward` (``comfort_limit``) or
+    :func:`_least_acceleration` (``least_acceleration``)."""
+    if rules.approach == "least_acceleration":
+        return _least_acceleration(rules, x_m, speed_mps, t_s, leader, on_ramp)
     now = None if leader is None else (leader.at(t_s), leader.speed_at(t_s), leader.length_m)
     return _accel_toward(rules, x_m, speed_mps, now, on_ramp)
 
@@ -372,7 +426,14 @@ def adapt_accel(
 def _accel_toward(
     rules: GapRules, x_m: float, speed_mps: float, leader: tuple[float, float, float] | None, on_ramp: bool
 ) -> float:
-    """:func:`adapt_accel` with the leader's front bumper, speed and length at that instant."""
+    """The ``comfort_limit`` approach, from the leader's front bumper, speed and length at that instant.
+
+    The slot's front edge is the planner's gap rule behind the leader, ``gap_margin_m``
+    inside; the AV's reference speed is the leader's plus what closes the distance to that
+    edge, linearly (``position_time_s``) for small distances and at ``approach_decel_mps2``
+    for large ones, within [0, V_des]; the acceleration tracks it with a quarter of that time
+    constant (the two loops are then critically damped), within the adaptation limits.
+    """
     v_des = rules.desired_speed_mps
     if leader is None:
         v_ref = v_des
@@ -391,6 +452,52 @@ def _accel_toward(
                 v_ref = max(v_ref, v_lead * room / (room - e))
         v_ref = min(max(v_ref, 0.0), v_des)
     a = (v_ref - speed_mps) / max(0.25 * rules.position_time_s, rules.step_s)
+    a = min(max(a, -rules.decel_mps2), rules.accel_mps2)
+    if on_ramp:  # the ramp-end cap brakes as hard as it has to
+        cap = stop_cap_accel(
+            x_m, speed_mps, stop_x_m=rules.stop_x_m, decel_mps2=rules.stop_decel_mps2, dt_s=rules.step_s
+        )
+        a = max(min(a, cap), -rules.max_decel_mps2)
+    return a
+
+
+def _least_acceleration(
+    rules: GapRules, x_m: float, speed_mps: float, t_s: float, leader: Car | None, on_ramp: bool
+) -> float:
+    """The ``least_acceleration`` approach: level with the slot at its speed when it must be.
+
+    The slot's front edge is the planner's gap rule behind the leader at the slot's speed (the
+    leader's, at most V_des), ``gap_margin_m`` inside. A lane change begun at
+    :meth:`GapRules.last_start_x_m` (the latest that clears the ramp lane) brings the body into
+    the main lane ``start_lead_s`` later; by then the AV must be in its slot. So the AV plans to
+    be at the edge, at the slot's speed, ``tau`` from now: the time the edge needs to reach the
+    last start point at the leader's speed now, plus ``start_lead_s``; the leader moves as
+    predicted (:class:`Car`). The plan is the two-phase profile (fall back or catch up, then match
+    the speed) with the least peak acceleration within the adaptation limits
+    (:func:`two_phase_accel`); replanned every step, it is the same plan while the traffic does
+    what was predicted, and its acceleration varies continuously with the leader's distance and
+    speed. ``tau`` is at least ``position_time_s`` (the slot is then held: a car-following law)
+    and at most ``horizon_s`` (how far the traffic is predicted); in the main lane there is no
+    deadline and ``tau`` is ``position_time_s``. The result never drives beyond [0, V_des].
+    """
+    v_des = rules.desired_speed_mps
+    track = max(0.25 * rules.position_time_s, rules.step_s)  # how fast a speed is taken up
+    if leader is None:
+        a = (v_des - speed_mps) / track
+    else:
+        lead_x, lead_v = leader._state(t_s)
+        tau = rules.position_time_s
+        if on_ramp and lead_v > 0.0:
+            v_slot = min(lead_v, v_des)
+            to_go = rules.last_start_x_m(v_slot) - rules.slot_edge_m(lead_x, leader.length_m, v_slot)
+            tau = min(max(tau, to_go / lead_v + rules.start_lead_s), rules.horizon_s)
+        elif on_ramp:  # a standing slot: no deadline from its motion
+            tau = rules.horizon_s
+        lead_x, lead_v = leader._state(t_s + tau)
+        v_slot = min(lead_v, v_des)
+        lead_gain = rules.slot_edge_m(lead_x, leader.length_m, v_slot) - x_m - speed_mps * tau
+        a = two_phase_accel(lead_gain, v_slot - speed_mps, tau, -rules.decel_mps2, rules.accel_mps2, rules.step_s)
+        a = min(max(a, -speed_mps / track), (v_des - speed_mps) / track)
     a = min(max(a, -rules.decel_mps2), rules.accel_mps2)
     if on_ramp:  # the ramp-end cap brakes as hard as it has to
         cap = stop_cap_accel(
@@ -590,6 +697,7 @@ def _rollout(
     llen = 0.0 if lead is None else lead.length_m
     reacting = reaction is not None and foll is not None
     ramp_rear = paths.ramp_rear
+    least = rules.approach == "least_acceleration"
     x, v, cost, ready, first = x_m, speed_mps, 0.0, math.inf, math.nan
     for k in range(n):
         t = k * h
@@ -629,7 +737,10 @@ def _rollout(
                     if ok:
                         ready = t
         on_ramp = ready == math.inf
-        a = _accel_toward(rules, x, v, None if lead is None else (lx[k], lv[k], llen), on_ramp)
+        if least:  # its plan reads the leader's predicted motion, not only its state now
+            a = _least_acceleration(rules, x, v, t, lead, on_ramp)
+        else:
+            a = _accel_toward(rules, x, v, None if lead is None else (lx[k], lv[k], llen), on_ramp)
         if on_ramp and ramp_rear is not None:  # and so does the ramp-lane leader (ramp_leader_accel)
             behind = idm_accel(
                 rules.idm,

@@ -1,7 +1,7 @@
 """The gap rollouts (:func:`controller.planning.decision.evaluate_gaps`: the cars' motion on arrays
 for every step at once, each gap's recursion on floats, a gap left once it can never be ready)
 against the step-by-step reference (tests/oracles/gap_reference.py): the same options bit for bit
-on random scenes, under both follower models of the gap rule."""
+on random scenes, under both follower models of the gap rule and both approach laws."""
 
 import dataclasses
 import math
@@ -18,10 +18,12 @@ from tests.oracles import gap_reference
 SC = Scenario()
 
 
-@pytest.fixture(scope="module", params=["idm_follower", "constant_speed"])
+@pytest.fixture(scope="module", params=["idm_follower", "constant_speed", "least_acceleration"])
 def rules(request, paper_road):
     r = GapRules.from_scenario(SC, paper_road)
     assert r.follower_reaction_s is not None  # the paper's prediction: followers react
+    if request.param == "least_acceleration":  # the other approach law (decision.approach)
+        return dataclasses.replace(r, approach="least_acceleration")
     return r if request.param == "idm_follower" else dataclasses.replace(r, follower_reaction_s=None)
 
 
