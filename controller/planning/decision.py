@@ -452,13 +452,7 @@ def _accel_toward(
                 v_ref = max(v_ref, v_lead * room / (room - e))
         v_ref = min(max(v_ref, 0.0), v_des)
     a = (v_ref - speed_mps) / max(0.25 * rules.position_time_s, rules.step_s)
-    a = min(max(a, -rules.decel_mps2), rules.accel_mps2)
-    if on_ramp:  # the ramp-end cap brakes as hard as it has to
-        cap = stop_cap_accel(
-            x_m, speed_mps, stop_x_m=rules.stop_x_m, decel_mps2=rules.stop_decel_mps2, dt_s=rules.step_s
-        )
-        a = max(min(a, cap), -rules.max_decel_mps2)
-    return a
+    return _adaptation_limits(rules, x_m, speed_mps, a, on_ramp)
 
 
 def _least_acceleration(
@@ -498,8 +492,14 @@ def _least_acceleration(
         lead_gain = rules.slot_edge_m(lead_x, leader.length_m, v_slot) - x_m - speed_mps * tau
         a = two_phase_accel(lead_gain, v_slot - speed_mps, tau, -rules.decel_mps2, rules.accel_mps2, rules.step_s)
         a = min(max(a, -speed_mps / track), (v_des - speed_mps) / track)
+    return _adaptation_limits(rules, x_m, speed_mps, a, on_ramp)
+
+
+def _adaptation_limits(rules: GapRules, x_m: float, speed_mps: float, a: float, on_ramp: bool) -> float:
+    """An approach law's ``a`` within the adaptation limits; in the ramp lane the ramp-end cap
+    brakes as hard as it has to."""
     a = min(max(a, -rules.decel_mps2), rules.accel_mps2)
-    if on_ramp:  # the ramp-end cap brakes as hard as it has to
+    if on_ramp:
         cap = stop_cap_accel(
             x_m, speed_mps, stop_x_m=rules.stop_x_m, decel_mps2=rules.stop_decel_mps2, dt_s=rules.step_s
         )
