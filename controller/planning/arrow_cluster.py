@@ -116,6 +116,8 @@ _MOTION = ("speed", "accel", "curvature", "lat_accel", "steer_rate")  # rows of 
 # candidates) stay near the L2 cache size; a fleet's AV can see 20 or more vehicles
 OBSTACLE_CHUNK = 3
 _F64 = NDArray[np.float64]
+# the steering-rate bound's margin below the limit (_motion): far more than float32 rounding (~1e-6)
+RATE_MARGIN = 1e-3
 _FAR = 1e300  # "unreachable" in the running bounds of the band (finite: it enters an interpolation)
 
 
@@ -196,6 +198,7 @@ class ArrowClusterPlanner:
         motion = _MOTION if self._rate else _MOTION[:-1]
         R = self._orders = 4 if self._rate else 3  # y, y', y'' (and y^(3)) per sample
         bounds = self.limits.bounds()
+        self._rate_safe = bounds["steer_rate"][1] * (1.0 - RATE_MARGIN)
         self._lo = np.array([bounds[r][0] for r in motion])[:, None, None]
         self._hi = np.array([bounds[r][1] for r in motion])[:, None, None]
         dt = self._dt = np.dtype(sample_dtype)
@@ -298,6 +301,7 @@ class ArrowClusterPlanner:
         # column 1 (times -s_x t/T) and its start gap column 3
         self._t_over_T = np.concatenate([-sx * s, np.full(P, -sx)])
         self._tau_col = np.concatenate([np.zeros(K), -sx * g.post_tau_s])
+        self._sx_tau = sx * g.post_tau_s
         self._lhs_base = np.zeros((kx, self._n_cols))
         self._lhs_base[K:, 0] = sx
 
@@ -309,6 +313,15 @@ class ArrowClusterPlanner:
         self._code_of_row = np.array(list(range(1, len(REASONS))) + [0], dtype=np.int8)
         self._obs_cap = 0
         self._grow(3)  # FV, RV and the ramp leader; more obstacles reallocate
+        # per plan: the prediction times by dtype; the lanes' slots (obstacles on a fixed y) by y~0 and (y~0, w~^2)
+        self._times_of: dict[str, NDArray[np.floating[Any]]] = {}
+        self._lane_dy: dict[float, int] = {}
+        self._lane_lat: dict[tuple[float, float], int] = {}
+        self._lane_dy2: NDArray[np.floating[Any]] = np.empty((0, kx, M, N), dtype=dt)
+        self._lane_overlap: NDArray[np.bool_] = np.empty((0, kx, M, N), dtype=bool)
+        self._lane_cap = 0
+        self._grow_lanes(2)  # the main lane and the ramp lane
+        self._dist = np.empty((3, M, N), dtype=dt)  # risk distances per obstacle, in the order of the passes
         mi, ni = np.meshgrid(np.arange(M), np.arange(N), indexing="ij")
         self._m_idx, self._n_idx = mi.ravel(), ni.ravel()
         for a in (self._m_idx, self._n_idx):
@@ -331,12 +344,31 @@ class ArrowClusterPlanner:
         self._obs_lhs = np.empty((count, self._kx, self._n_cols), dtype=self._dt)
         self._obs_cap = count
 
+    def _grow_lanes(self, count: int) -> None:
+        """(Re)allocate the per-lane buffers for at least ``count`` lanes (keeping those in use)."""
+        if count <= self._lane_cap:
+            return
+        count = max(count, 2 * self._lane_cap)
+        shape = (count, *self._ys.shape)
+        dy2, lat = np.empty(shape, dtype=self._dt), np.empty(shape, dtype=bool)
+        if self._lane_cap:
+            dy2[: self._lane_cap], lat[: self._lane_cap] = self._lane_dy2, self._lane_overlap
+        self._lane_dy2, self._lane_overlap, self._lane_cap = dy2, lat, count
+
+    def _grow_dist(self, count: int) -> None:
+        if count > self._dist.shape[0]:
+            self._dist = np.empty((count, *self._dist.shape[1:]), dtype=self._dt)
+
     def plan(self, request: PlanRequest, *, score_undrivable: bool = True) -> Plan:
         """Sample, build, score and check all M x N candidates for ``request``; pick the cheapest feasible.
 
-        ``score_undrivable=False``: when no candidate passes the kinematic checks, skip the traffic
-        stage (the plan fails either way, with the same reasons; U_risk is then NaN). A caller that
-        keeps only plans that succeed (the control loop) saves the obstacle work.
+        ``score_undrivable=False``, for a caller that keeps only plans that succeed (the control loop):
+        a plan that fails costs what it takes to know it fails. When no candidate passes the
+        kinematic checks the traffic stage is skipped; when the obstacles checked so far (nearest the
+        AV first) leave no candidate, the rest are. ``reasons``, ``feasible`` and every candidate's
+        ``reason`` are then those of the full plan (each candidate the kinematic checks pass collides
+        with some obstacle: "collision"), ``U_risk`` and ``U_total`` are NaN. A plan that succeeds is
+        the full plan, bit for bit.
         """
         start, y_target_m, x_limit_m, clear_y_m = (
             request.start,
@@ -379,8 +411,8 @@ class ArrowClusterPlanner:
         np.multiply(t_e, t_e, out=tp[:, 7])
         np.multiply(tp[:, 7], t_e, out=tp[:, 8])
         np.divide(1.0, t_e, out=tp[:, 4])
-        tp[:, :4] = tp[:, 4:5]
-        np.multiply.accumulate(tp[:, 4::-1], axis=1, out=tp[:, 4::-1])  # T^-k = T^-(k-1) / T, k = 2..5
+        for k in range(3, -1, -1):  # T^-k = T^-(k-1) T^-1, k = 2..5 (an accumulate in place copies its input)
+            np.multiply(tp[:, k + 1], tp[:, 4], out=tp[:, k])
         xe_c, inv_xe = xp[:, 1:2], xp[:, 3:4]
         # 2. build: x' and x'' (k, m, n); u = x/x_e (m, k, n) and its powers; y~, y', y'' per m
         mix = self._x_mix
@@ -428,8 +460,10 @@ class ArrowClusterPlanner:
         v_end = (2.0 * xe_c * tp[:, 4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
         # the traffic stage's flags come after the kinematic ones: when no candidate can be driven
         # they change no reason, and no risk picks a candidate
-        drivable = score_undrivable or not fails[:-2].any(axis=0).all()
-        collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of) if drivable else (None, None)
+        kinematic: NDArray[np.bool_] = np.logical_or.reduce(fails[:-2], axis=0)
+        drivable = score_undrivable or not kinematic.all()
+        alive = None if score_undrivable else ~kinematic
+        collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of, alive) if drivable else (None, None)
         fails[-2] = False if collision is None else collision
         reason = self._code_of_row[fails.argmax(axis=0).ravel()]
 
@@ -440,7 +474,7 @@ class ArrowClusterPlanner:
         if d_min is not None:
             u_risk = risk_term(d_min.astype(float)).sum(axis=0)
         else:
-            u_risk = np.full((M, N), 0.0 if drivable or not obstacles else math.nan)
+            u_risk = np.full((M, N), math.nan if obstacles else 0.0)  # not computed (the plan fails)
         return self._result(start, t_now_s, x_e, t_e, v_end, a_coef, b_coef, i_yx, i_xt, u_yx, u_xt, u_risk, reason)
 
     def is_safe(self, trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour]) -> bool:
@@ -510,11 +544,36 @@ class ArrowClusterPlanner:
         losses = np.ascontiguousarray(rows[:, :4].transpose(1, 0, 2))
         return losses[:3], losses[3], rows[:, 4:].transpose(0, 2, 1).reshape(M * N, 6)
 
+    def _rate_within_limit(
+        self, q: NDArray[np.floating[Any]], mx: NDArray[np.floating[Any]], mn: NDArray[np.floating[Any]]
+    ) -> bool:
+        """Whether no sample can break the steering-rate limit, from maxima the motion stage has.
+
+        In the rate formula of :meth:`_motion` q, r and 1 + (L kappa)^2 are >= 1, so
+        |delta'| <= L |x'| (|y'''| + 3 |y'| y''^2), and with the largest values over every sample:
+        |x'| <= |speed| (r >= 1), y'^2 = q - 1, |y''| = |kappa| q^(3/2), and |y'''| (``_yd[2]``). Each
+        is widened by the float32 rounding that recovers it; below the limit by :data:`RATE_MARGIN`
+        (far more than the rounding of the formula's 14 operations) the computed rate cannot break
+        it either, so the flags are those the full computation gives.
+        """
+        y3 = self._yd[2]
+        q_max, y3_max, y3_min = float(q.max()), float(y3.max()), float(y3.min())
+        v_max, v_min, k_max, k_min = float(mx[0].max()), float(mn[0].min()), float(mx[2].max()), float(mn[2].min())
+        if not all(map(math.isfinite, (q_max, y3_max, y3_min, v_max, v_min, k_max, k_min))):
+            return False
+        grow = 1.0 + 2.0**-20  # a few float32 roundings
+        y1 = math.sqrt(max(q_max * grow - 1.0, 0.0) * grow)
+        y2 = max(k_max, -k_min) * q_max * math.sqrt(q_max) * grow
+        bound = self.vehicle.wheelbase_m * max(v_max, -v_min) * grow * (max(y3_max, -y3_min) + 3.0 * y1 * y2 * y2)
+        return bound <= self._rate_safe
+
     def _motion(self) -> tuple[NDArray[np.floating[Any]], NDArray[np.floating[Any]]]:
         """Speed, tangential accel, curvature, lateral accel (and steering rate) at the samples; max/min over them.
 
         The formulas of :func:`controller.domain.bicycle.motion_along_path` (and
-        :func:`controller.domain.bicycle.steer_rate_along_path`), in place.
+        :func:`controller.domain.bicycle.steer_rate_along_path`), in place. The steering rate is
+        computed only when some sample may break its limit (:meth:`_rate_within_limit`); else its
+        max and min are 0.
         """
         yp, ypp = self._yd[:2]
         q, r, t = self._q_buf, self._r_buf, self._t_buf
@@ -529,8 +588,16 @@ class ArrowClusterPlanner:
         np.multiply(t, kap, out=alat)
         np.multiply(alat, yp, out=t)
         at += t
-        if self._rate:  # delta' = L x' (y^(3) q - 3 y' y''^2) / q^(5/2) / (1 + (L kappa)^2)
-            rate, w, wb = self._mot[4], self._w_buf, self.vehicle.wheelbase_m
+        mx, mn = self._mot_max, self._mot_min
+        np.maximum.reduce(self._mot[:4], axis=1, out=mx[:4])
+        np.minimum.reduce(self._mot[:4], axis=1, out=mn[:4])
+        if not self._rate:
+            return mx, mn  # (4, M, N)
+        wb = self.vehicle.wheelbase_m
+        if self._rate_within_limit(q, mx, mn):
+            mx[4] = mn[4] = 0.0
+        else:  # delta' = L x' (y^(3) q - 3 y' y''^2) / q^(5/2) / (1 + (L kappa)^2)
+            rate, w = self._mot[4], self._w_buf
             np.multiply(yp, ypp, out=w)
             w *= ypp
             w *= 3.0
@@ -545,9 +612,9 @@ class ArrowClusterPlanner:
             w += 1.0
             rate /= w
             rate *= wb
-        np.maximum.reduce(self._mot, axis=1, out=self._mot_max)
-        np.minimum.reduce(self._mot, axis=1, out=self._mot_min)
-        return self._mot_max, self._mot_min  # (4, M, N)
+            np.maximum.reduce(rate, axis=0, out=mx[4])
+            np.minimum.reduce(rate, axis=0, out=mn[4])
+        return mx, mn  # (5, M, N)
 
     def _traffic(
         self,
@@ -556,30 +623,131 @@ class ArrowClusterPlanner:
         t_e: _F64,
         v_end: _F64,
         v1_of: tuple[float, float, float],
+        alive: NDArray[np.bool_] | None,
     ) -> tuple[NDArray[np.bool_] | None, NDArray[np.floating[Any]] | None]:
-        """Collision flags (M, N) and risk distances d_i (O, M, N) against the predicted obstacles,
-        :data:`OBSTACLE_CHUNK` obstacles a pass (the same numbers as all at once).
+        """Collision flags (M, N) and risk distances d_i (O, M, N, in the request's order) against the
+        predicted obstacles, nearest the AV first, up to :data:`OBSTACLE_CHUNK` obstacles a pass (an
+        obstacle's numbers do not depend on its pass).
 
         ``v_end`` (M, N): each candidate's end speed, ``v1_of`` its coefficients on (x_e/T, 1, T).
+        ``alive`` (M, N), the candidates the kinematic checks pass (changed in place), or None: given,
+        the stage stops after the first pass that leaves none of them free of a collision, and
+        returns the flags so far (each of those candidates flagged, so the reasons are the whole
+        stage's) and no distances.
         """
         if not obstacles:
             return None, None
-        K = self._q_buf.shape[0]
+        K, M, N = self._q_buf.shape
+        sx, tg = self._sx, self.cfg.safety_time_gap_s
         neg_tv = self._neg_tv  # -t_gap v_AV~, once: after this the motion buffer is free for dx
-        np.multiply(self._mot[0], -self._sx * self.cfg.safety_time_gap_s, out=neg_tv[:K])
-        neg_tv[K:] = -self._sx * self.cfg.safety_time_gap_s * v_end
-        parts = [
-            self._traffic_pass(start, obstacles[i : i + OBSTACLE_CHUNK], t_e, v1_of)
-            for i in range(0, len(obstacles), OBSTACLE_CHUNK)
-        ]
-        if len(parts) == 1:
-            return parts[0]
-        return np.logical_or.reduce([hit for hit, _ in parts]), np.concatenate([d for _, d in parts])
+        np.multiply(self._mot[0], -sx * tg, out=neg_tv[:K])
+        neg_tv[K:] = -sx * tg * v_end
+        # the AV's part of every obstacle's rows: x_e + v1 tau after T, with v1 = (x_e/T, 1, T) . v1_of
+        base = self._lhs_base
+        base[:K, :3] = sx * self._lhs[0]
+        tau = self._sx_tau
+        base[K:, 1], base[K:, 3] = v1_of[2] * tau, v1_of[1] * tau
+        if self._free_end:
+            base[K:, 4] = v1_of[0] * tau
+        self._times_of.clear()
+        count = len(obstacles)
+        self._grow_dist(count)
+        dist = self._dist[:count]
+        if count <= OBSTACLE_CHUNK:  # one pass: nothing to order, skip or share
+            hit = self._traffic_pass(start, obstacles, self._affine_group(obstacles), False, t_e, dist)
+            return hit, None if alive is not None and not np.greater(alive, hit, out=alive).any() else dist
+        self._lane_dy.clear()
+        self._lane_lat.clear()
+        order = list(range(count))
+        if alive is not None and count > OBSTACLE_CHUNK:  # the nearest are the likeliest to block every candidate
+            x0 = start.x_m
+            order.sort(key=lambda i: abs(obstacles[i].state.x_m - x0))
+        # more than one pass: dy~^2 and the lateral overlap once per lane (a fleet's AV sees many on two lanes)
+        lanes = count > OBSTACLE_CHUNK
+        affine = self._affine(obstacles)
+        hit = None
+        i = 0
+        while i < count:  # passes of obstacles on the same prediction path
+            j = i + 1
+            while j < count and j - i < OBSTACLE_CHUNK and affine[order[j]] == affine[order[i]]:
+                j += 1
+            part = self._traffic_pass(
+                start, [obstacles[k] for k in order[i:j]], affine[order[i]], lanes, t_e, dist[i:j]
+            )
+            hit = part if hit is None else np.logical_or(hit, part, out=hit)
+            if alive is not None:
+                np.greater(alive, part, out=alive)  # alive and not hit
+                if not alive.any():
+                    return hit, None
+            i = j
+        if alive is not None:
+            dist = dist[np.argsort(order)]  # back to the request's order: the risk sum's order (eq. 11)
+        return hit, dist
+
+    def _affine(self, obstacles: Sequence[Neighbour]) -> list[bool]:
+        """Per obstacle: does the affine constant-velocity path predict it (else :func:`predict`)?
+
+        ``idm_follower`` without the AV's motion is constant velocity unless a vehicle brakes harder
+        than an emergency (controller.domain.prediction); an obstacle takes :func:`predict` when one
+        in its group of :data:`OBSTACLE_CHUNK` in the request's order does (the grouping the stage's
+        numbers were first fixed with; both paths predict the same motion up to rounding).
+        """
+        out: list[bool] = []
+        for i in range(0, len(obstacles), OBSTACLE_CHUNK):
+            group = obstacles[i : i + OBSTACLE_CHUNK]
+            out += [self._affine_group(group)] * len(group)
+        return out
+
+    def _affine_group(self, group: Sequence[Neighbour]) -> bool:
+        cfg = self.cfg
+        if cfg.prediction == "idm_follower":
+            return all(o.state.accel_mps2 >= -cfg.follower.emergency_decel_mps2 for o in group)
+        return cfg.prediction == "constant_velocity"
+
+    def _times(self, t_e: _F64, dtype: DTypeLike) -> NDArray[np.floating[Any]]:
+        """The prediction times t_k = T s_k, then T + tau_p (M, N each), once per plan and dtype."""
+        key = np.dtype(dtype).name
+        times = self._times_of.get(key)
+        if times is None:
+            K = self._q_buf.shape[0]
+            times = self._pred_t if key == "float64" else self._pred_t32
+            np.multiply(self.grid.s[:, None, None], t_e, out=times[:K])
+            np.add(t_e, self.grid.post_tau_s[:, None, None], out=times[K:])
+            self._times_of[key] = times
+        return times
+
+    def _lane(self, y0: float, w2: float, par_s: NDArray[np.floating[Any]]) -> tuple[int, int]:
+        """Slots of dy~^2 = (y~ - y~0)^2 and of the lateral overlap dy~^2 < w~^2 of an obstacle on a fixed
+        y (:attr:`_lane_dy2`, :attr:`_lane_overlap`), computed once per plan for all obstacles on it.
+        ``y0``, ``w2``: the obstacle's y~0 and w~^2 (the keys); ``par_s`` its row of the pass's parameters
+        in the sample dtype (the values)."""
+        key = y0
+        slot = self._lane_dy.get(key)
+        if slot is None:
+            slot = self._lane_dy[key] = len(self._lane_dy)
+            self._grow_lanes(slot + 1)
+            dy2 = self._lane_dy2[slot]
+            np.subtract(self._ys, par_s[2], out=dy2)
+            np.multiply(dy2, dy2, out=dy2)
+        key2 = (key, w2)
+        lat = self._lane_lat.get(key2)
+        if lat is None:
+            lat = self._lane_lat[key2] = len(self._lane_lat)
+            self._grow_lanes(lat + 1)
+            np.less(self._lane_dy2[slot], par_s[5], out=self._lane_overlap[lat])
+        return slot, lat
 
     def _traffic_pass(
-        self, start: VehicleState, obstacles: Sequence[Neighbour], t_e: _F64, v1_of: tuple[float, float, float]
-    ) -> tuple[NDArray[np.bool_], NDArray[np.floating[Any]]]:
-        """:meth:`_traffic` for a few obstacles (``_neg_tv`` set)."""
+        self,
+        start: VehicleState,
+        obstacles: Sequence[Neighbour],
+        affine: bool,
+        lanes: bool,
+        t_e: _F64,
+        out: NDArray[np.floating[Any]],
+    ) -> NDArray[np.bool_]:
+        """:meth:`_traffic` for a few obstacles (``_neg_tv`` and ``_lhs_base`` set): their collision
+        flags (M, N); their risk distances into ``out`` (n_obs, M, N)."""
         n_obs = len(obstacles)
         K, M, N = self._q_buf.shape
         kx, cfg, veh, dt = self._kx, self.cfg, self.vehicle, self._dt
@@ -608,71 +776,70 @@ class ArrowClusterPlanner:
             )
         par = np.array(rows)  # (n_obs, 7): vx, rear~ - x~0, y~0, vy~, hi, w~^2, rear~
         par_s = par.astype(dt)[:, :, None, None, None]  # each column as (n_obs, 1, 1, 1) in the sample dtype
-        w2 = par_s[:, 5]
-        base = self._lhs_base
-        base[:K, :3] = sx * self._lhs[0]
-        # the AV after T: x_e + v1 tau with v1 = (x_e/T, 1, T) . v1_of
-        tau = sx * self.grid.post_tau_s
-        base[K:, 1], base[K:, 3] = v1_of[2] * tau, v1_of[1] * tau
-        if self._free_end:
-            base[K:, 4] = v1_of[0] * tau
         lhs = self._obs_lhs[:n_obs]
-        # idm_follower without the AV's motion is constant velocity unless a vehicle brakes harder
-        # than an emergency (controller.domain.prediction): then the affine path is exact too
-        const_v = cfg.prediction == "constant_velocity" or (
-            cfg.prediction == "idm_follower"
-            and all(o.state.accel_mps2 >= -cfg.follower.emergency_decel_mps2 for o in obstacles)
-        )
-        times = self._pred_t if not const_v else self._pred_t32 if lateral else None
-        if times is not None:  # the prediction times t_k = T s_k, then T + tau_p
-            np.multiply(self.grid.s[:, None, None], t_e, out=times[:K])
-            np.add(t_e, self.grid.post_tau_s[:, None, None], out=times[K:])
-        y_obs: NDArray[np.floating[Any]] | None
-        if const_v:  # affine in t: dxr = lhs . (x_e, T, T^2, 1) with the obstacle's motion in lhs
+        lhs[:] = self._lhs_base
+        y_obs: NDArray[np.floating[Any]] | None = None
+        if affine:  # affine in t: dxr = lhs . (x_e, T, T^2, 1) with the obstacle's motion in lhs
             vx = par[:, 0, None]
-            lhs[:] = base
             lhs[:, :, 1] += vx * self._t_over_T
             lhs[:, :, 3] += par[:, 1, None] + vx * self._tau_col
-            y_obs = None if lateral else par_s[:, 2]  # lateral motion: dy below, in place
             hi, x_obs = par_s[:, 4], None
+            if not lateral:
+                y_obs = par_s[:, 2]
         else:
-            pred = predict(obstacles, self._pred_t, model=cfg.prediction)
-            lhs[:] = base
+            pred = predict(obstacles, self._times(t_e, np.float64), model=cfg.prediction)
             lhs[:, :, 3] += par[:, 6, None]
             x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m
             hi = (sx * (front + tg * pred.speed_mps) + par[:, 6, None, None, None]).astype(dt)
 
-        neg_tv = self._neg_tv
-        dxr, dy = self._dx[:n_obs], self._dy[:n_obs]
-        b1, b2 = self._b1[:n_obs], self._b2[:n_obs]
+        dxr, b1, b2 = self._dx[:n_obs], self._b1[:n_obs], self._b2[:n_obs]
         np.matmul(lhs, self._rhs_o.reshape(-1, M * N), out=dxr.reshape(n_obs, kx, M * N))
         if x_obs is not None:
             dxr -= x_obs.astype(dt)
-        if y_obs is None:  # dy~ = y~ - y~0 - vy~ t
-            assert times is not None
-            np.multiply(par_s[:, 3], times, out=dy)
-            np.subtract(self._ys, dy, out=dy)
-            dy -= par_s[:, 2]
+        np.less(dxr, hi, out=b1)
+        np.greater(dxr, self._neg_tv, out=b2)
+        b1 &= b2
+        dy_all: NDArray[np.floating[Any]] | None  # every obstacle's dy~^2 at once (n_obs or 1, kx, M, N)
+        if lanes and affine and not lateral:  # on fixed lanes: dy~^2 and the overlap once per lane and plan
+            slots = [self._lane(row[2], row[5], par_s[i]) for i, row in enumerate(rows)]
+            dy_each = [self._lane_dy2[s] for s, _ in slots]
+            if len(set(slots)) == 1:
+                b1 &= self._lane_overlap[slots[0][1]]
+                dy_all = dy_each[0][None]
+            else:
+                for i, (_, lat) in enumerate(slots):
+                    b1[i] &= self._lane_overlap[lat]
+                dy_all = None
         else:
-            np.subtract(self._ys, y_obs.astype(dt, copy=False), out=dy)
-        np.multiply(dy, dy, out=dy)  # dy~^2 from here on
-        np.less(dy, w2, out=b1)
-        np.less(dxr, hi, out=b2)
-        b1 &= b2
-        np.greater(dxr, neg_tv, out=b2)
-        b1 &= b2
-        hit = np.logical_or.reduce(b1.reshape(n_obs * kx, M * N), axis=0).reshape(M, N)
+            dy = dy_all = self._dy[:n_obs]
+            dy_each = list(dy)
+            if y_obs is None:  # dy~ = y~ - y~0 - vy~ t
+                np.multiply(par_s[:, 3], self._times(t_e, dt), out=dy)
+                np.subtract(self._ys, dy, out=dy)
+                dy -= par_s[:, 2]
+            else:
+                np.subtract(self._ys, y_obs.astype(dt, copy=False), out=dy)
+            np.multiply(dy, dy, out=dy)  # dy~^2 from here on
+            np.less(dy, par_s[:, 5], out=b2)
+            b1 &= b2
+        hit: NDArray[np.bool_] = np.logical_or.reduce(b1.reshape(n_obs * kx, M * N), axis=0).reshape(M, N)
         # risk distance over the K samples only (the post rows serve the gap test), in place
-        dx, dyk = dxr[:, :K], dy[:, :K]
+        dx = dxr[:, :K]
         dx -= par_s[:, 6]
         if self._use_x:
             np.multiply(dx, dx, out=dx)
-            if self._use_y:
-                dx += dyk
-            return hit, np.minimum.reduce(dx, axis=1)  # (M, N), (n_obs, M, N)
-        if self._use_y:
-            return hit, np.minimum.reduce(dyk, axis=1)
-        return hit, np.zeros((n_obs, M, N), dtype=dt)  # p1 = p2 = 0: no distance information, d = 0
+            if self._use_y and dy_all is not None:
+                dx += dy_all[:, :K]
+            elif self._use_y:
+                for i, d in enumerate(dy_each):
+                    dx[i] += d[:K]
+            np.minimum.reduce(dx, axis=1, out=out)
+        elif self._use_y:
+            for i, d in enumerate(dy_each):
+                np.minimum.reduce(d[:K], axis=0, out=out[i])
+        else:
+            out[...] = 0.0  # p1 = p2 = 0: no distance information, d = 0
+        return hit
 
     def _result(
         self,

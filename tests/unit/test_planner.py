@@ -15,7 +15,7 @@ from controller.domain.state import Neighbour, VehicleState
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
 from controller.planning.arrow_cluster import REASONS, ArrowClusterPlanner, PlanRequest, QuinticTrajectory
-from controller.planning.plan import ClusterGrid, paper_grid
+from controller.planning.plan import CandidateTable, ClusterGrid, paper_grid
 from tests.oracles.planner_reference import candidate_motion, candidate_steer_rate, end_distance_limit, plan_reference
 
 VEH = VehicleConfig()
@@ -721,8 +721,9 @@ def test_reused_buffers_do_not_leak_between_plans(count):
 @pytest.mark.parametrize("scene", SCENES)
 @pytest.mark.parametrize("x_limit_ahead_m", [math.inf, 50.0, 8.0])  # 8 m: nothing can be driven
 def test_skipping_the_traffic_stage_when_nothing_is_drivable_decides_the_same(scene, x_limit_ahead_m):
-    """``score_undrivable=False`` (the control loop's plans) gives the same reasons, choice and
-    losses; only when no candidate passes the kinematic checks is U_risk left uncomputed (NaN)."""
+    """``score_undrivable=False`` (the control loop's plans) gives the same reasons and choice; a plan
+    that succeeds is the full plan bit for bit, one that fails among obstacles leaves U_risk
+    uncomputed (NaN: the traffic stage skipped, or stopped once no candidate was left)."""
     start, obstacles = SCENES[scene]
     kw = _kwargs(obstacles)
     kw.update(x_limit_m=start.x_m + x_limit_ahead_m)
@@ -730,10 +731,86 @@ def test_skipping_the_traffic_stage_when_nothing_is_drivable_decides_the_same(sc
     full, lean = planner.plan(PlanRequest(start, **kw)), planner.plan(PlanRequest(start, **kw), score_undrivable=False)
     np.testing.assert_array_equal(lean.candidates.reason, full.candidates.reason)
     assert (lean.ok, lean.chosen, lean.reasons) == (full.ok, full.chosen, full.reasons)
-    kinematic = np.isin(full.candidates.reason, [REASONS.index(r) for r in REASONS[1:-1]])
-    if kinematic.all() and obstacles:
-        assert np.isnan(lean.candidates.U_risk).all()
+    if lean.ok or not obstacles:
+        for name in CandidateTable.COLUMNS:
+            np.testing.assert_array_equal(getattr(lean.candidates, name), getattr(full.candidates, name), err_msg=name)
     else:
-        np.testing.assert_array_equal(lean.candidates.U_risk, full.candidates.U_risk)
+        assert np.isnan(lean.candidates.U_risk).all() and np.isnan(lean.candidates.U_total).all()
     if x_limit_ahead_m == 8.0:
         assert not full.ok and full.reasons["x_limit"] == full.candidates.reason.size
+
+
+def _random_scene(rng, max_obstacles, spread_m=100.0):
+    """A start state (moving or standing, on either lane or between them) and up to ``max_obstacles``
+    vehicles on the two lanes (some moving sideways, some braking harder than an emergency)."""
+    start = VehicleState(
+        x_m=rng.uniform(0.0, 160.0),
+        y_m=rng.uniform(-3.5, 0.0),
+        heading_rad=rng.uniform(-0.1, 0.1),
+        speed_mps=0.0 if rng.random() < 0.2 else rng.uniform(4.0, 32.0),
+        accel_mps2=rng.uniform(-2.5, 2.5),
+        steer_rad=rng.uniform(-0.02, 0.02),
+    )
+    obstacles = [
+        _nb(
+            f"o{i}",
+            lane := int(rng.integers(0, 2)),
+            start.x_m + rng.uniform(-spread_m, 1.2 * spread_m),
+            -3.5 * (1 - lane),
+            rng.uniform(0.0, 30.0),
+            h=float(rng.choice([0.0, 0.0, 0.0, 0.01])),
+            a=float(rng.choice([0.0, 0.0, -1.0, -9.0])),
+        )
+        for i in range(int(rng.integers(0, max_obstacles + 1)))
+    ]
+    kw = _kwargs(obstacles, v_end_mps=float(rng.uniform(0.0, 30.0)))
+    if rng.random() < 0.5:
+        kw.update(x_limit_m=start.x_m + rng.uniform(20.0, 120.0), clear_y_m=-0.75)
+    return PlanRequest(start, **kw)
+
+
+class _AlwaysExactRate(ArrowClusterPlanner):
+    """The planner with the steering rate computed at every sample, whatever the bound says."""
+
+    def _rate_within_limit(self, *args):
+        return False
+
+
+@pytest.mark.parametrize("rate", [0.5, 0.1, 0.02])
+def test_the_steering_rate_bound_skips_only_samples_that_cannot_break_the_limit(rate):
+    """Where the cheap bound says no sample can break the rate limit, computing the rate anyway
+    changes no candidate's reason; both branches occur."""
+    rng = np.random.default_rng(12)
+    cfg = dataclasses.replace(PlannerConfig(), num_d=8, num_t=8, risk_samples=30)
+    lean, exact = (cls(cfg, VEH, max_steer_rate_radps=rate) for cls in (ArrowClusterPlanner, _AlwaysExactRate))
+    bounded = 0
+    for _ in range(150):
+        request = _random_scene(rng, 3)
+        a, b = lean.plan(request), exact.plan(request)
+        np.testing.assert_array_equal(a.candidates.reason, b.candidates.reason)
+        np.testing.assert_array_equal(a.candidates.U_total, b.candidates.U_total)
+        assert a.chosen == b.chosen
+        bounded += bool((lean._mot_max[4] == 0.0).all() and (lean._mot_min[4] == 0.0).all())
+    assert 0 < bounded < 150  # the bound decided some plans, the full computation the others
+
+
+def test_many_obstacles_nearest_first_and_stopping_early_keep_the_reference_answers():
+    """Obstacles in several passes (nearest the AV first, the lanes' terms shared): the same reasons,
+    choice and risk as the per-candidate loop; with ``score_undrivable=False`` the same reasons and
+    choice, and a plan that succeeds equals the full one bit for bit."""
+    rng = np.random.default_rng(7)
+    planner = ArrowClusterPlanner(SMALL, VEH, sample_dtype=np.float64, max_steer_rate_radps=0.5)
+    outcomes = set()
+    for i in range(30):
+        request = _random_scene(rng, 12, spread_m=100.0 if i % 2 else 300.0)
+        full, lean = planner.plan(request), planner.plan(request, score_undrivable=False)
+        ref = plan_reference(SMALL, VEH, request, max_steer_rate_radps=0.5)
+        np.testing.assert_array_equal(full.candidates.reason, ref.candidates.reason)
+        assert full.chosen == ref.chosen
+        np.testing.assert_allclose(full.candidates.U_risk, ref.candidates.U_risk, rtol=1e-9, atol=1e-9)
+        np.testing.assert_array_equal(lean.candidates.reason, full.candidates.reason)
+        assert (lean.ok, lean.chosen, lean.reasons) == (full.ok, full.chosen, full.reasons)
+        if lean.ok:
+            np.testing.assert_array_equal(lean.candidates.U_total, full.candidates.U_total)
+        outcomes.add((full.ok, len(request.obstacles) > 3))
+    assert {(True, True), (False, True)} <= outcomes  # both outcomes with more than one pass
