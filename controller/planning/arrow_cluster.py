@@ -659,20 +659,18 @@ class ArrowClusterPlanner:
         self._lane_dy.clear()
         self._lane_lat.clear()
         order = list(range(count))
-        if alive is not None and count > OBSTACLE_CHUNK:  # the nearest are the likeliest to block every candidate
+        if alive is not None:  # the nearest are the likeliest to block every candidate
             x0 = start.x_m
             order.sort(key=lambda i: abs(obstacles[i].state.x_m - x0))
-        # more than one pass: dy~^2 and the lateral overlap once per lane (a fleet's AV sees many on two lanes)
-        lanes = count > OBSTACLE_CHUNK
         affine = self._affine(obstacles)
-        hit = None
+        hit: NDArray[np.bool_] | None = None
         i = 0
         while i < count:  # passes of obstacles on the same prediction path
             j = i + 1
             while j < count and j - i < OBSTACLE_CHUNK and affine[order[j]] == affine[order[i]]:
                 j += 1
             part = self._traffic_pass(
-                start, [obstacles[k] for k in order[i:j]], affine[order[i]], lanes, t_e, dist[i:j]
+                start, [obstacles[k] for k in order[i:j]], affine[order[i]], True, t_e, dist[i:j]
             )
             hit = part if hit is None else np.logical_or(hit, part, out=hit)
             if alive is not None:
@@ -742,7 +740,7 @@ class ArrowClusterPlanner:
         start: VehicleState,
         obstacles: Sequence[Neighbour],
         affine: bool,
-        lanes: bool,
+        lanes: bool,  # more than one pass: dy~^2 and the overlap once per lane (a fleet's AV sees many on two)
         t_e: _F64,
         out: NDArray[np.floating[Any]],
     ) -> NDArray[np.bool_]:
