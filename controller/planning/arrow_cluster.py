@@ -669,9 +669,7 @@ class ArrowClusterPlanner:
             j = i + 1
             while j < count and j - i < OBSTACLE_CHUNK and affine[order[j]] == affine[order[i]]:
                 j += 1
-            part = self._traffic_pass(
-                start, [obstacles[k] for k in order[i:j]], affine[order[i]], True, t_e, dist[i:j]
-            )
+            part = self._traffic_pass(start, [obstacles[k] for k in order[i:j]], affine[order[i]], True, t_e, dist[i:j])
             hit = part if hit is None else np.logical_or(hit, part, out=hit)
             if alive is not None:
                 np.greater(alive, part, out=alive)  # alive and not hit
