@@ -654,8 +654,8 @@ class ArrowClusterPlanner:
         self._grow_dist(count)
         dist = self._dist[:count]
         if count <= OBSTACLE_CHUNK:  # one pass: nothing to order, skip or share
-            hit = self._traffic_pass(start, obstacles, self._affine_group(obstacles), False, t_e, dist)
-            return hit, None if alive is not None and not np.greater(alive, hit, out=alive).any() else dist
+            one = self._traffic_pass(start, obstacles, self._affine_group(obstacles), False, t_e, dist)
+            return one, None if alive is not None and not np.greater(alive, one, out=alive).any() else dist
         self._lane_dy.clear()
         self._lane_lat.clear()
         order = list(range(count))
