@@ -16,7 +16,9 @@ AVs it drives.
    ramp end among 20 main-lane vehicles, with the traffic stage skipped when nothing can be driven
    (``score_undrivable=False``, the control loop's) and without; the waiting AV's own plan (the
    short cluster, which can be driven from a stop) with the traffic stage in passes of
-   ``OBSTACLE_CHUNK`` obstacles against all at once.
+   ``OBSTACLE_CHUNK`` obstacles against all at once, and the same plan with the main lane queued
+   beside the AV (it fails on traffic) as the method asks it (stopped after the first pass that
+   leaves no candidate) against every pass.
 
 Parts 1 and 2 run on this tree and, side by side in the same invocation, on ``--before`` (a git
 revision, default fd5d047: main before the gap rollouts' and the waiting AVs' changes; ``none`` to
@@ -30,6 +32,7 @@ Part 2 also gives the median over the steps with at least ``FLEET_TARGET_AVS`` A
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import math
@@ -157,6 +160,11 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
         "v_end_mps": sc.planner.slow_v_end_band_mps,
     }
     assert slow.plan(PlanRequest(stopped, obstacles=[], **slow_kw)).ok
+    # the main lane queued beside the waiting AV: every candidate its kinematics allow collides
+    queue = [dataclasses.replace(v, state=dataclasses.replace(v.state, x_m=v.state.x_m + 185.0)) for v in main_lane]
+    blocked = PlanRequest(stopped, obstacles=queue, **slow_kw)
+    lean_fail = slow.plan(blocked, score_undrivable=False)
+    assert not lean_fail.ok and lean_fail.reasons["collision"] > 0
 
     def in_one_pass() -> object:
         chunk, arrow_cluster.OBSTACLE_CHUNK = arrow_cluster.OBSTACLE_CHUNK, len(main_lane)
@@ -188,6 +196,12 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
             f"slow plan, 20 obstacles, {arrow_cluster.OBSTACLE_CHUNK} a pass vs all",
             _median_us(lambda: slow.plan(PlanRequest(stopped, obstacles=main_lane, **slow_kw)), repeats),
             _median_us(in_one_pass, repeats),
+        ),
+        (
+            "slow plan that fails on traffic, 20 obstacles: stops after the first pass that leaves no candidate"
+            " (score_undrivable=False) vs every pass",
+            _median_us(lambda: slow.plan(blocked, score_undrivable=False), repeats),
+            _median_us(lambda: slow.plan(blocked), repeats),
         ),
         (
             "QuinticTrajectory.sample",

@@ -244,12 +244,15 @@ class ArrowClusterPlanner:
         # laid out (J, rows + 1): a reduction per duration over contiguous rows; the last column is
         # eq. 5's d_min / d_max (no dependence on the state)
         J = t_j.size
-        self._band_lo = np.concatenate([(np.where(h > 0, low, high) / h).T, np.full((J, 1), planner.d_min_m)], axis=1)
-        self._band_hi = np.concatenate([(np.where(h > 0, high, low) / h).T, np.full((J, 1), planner.d_max_m)], axis=1)
+        band_lo = np.concatenate([(np.where(h > 0, low, high) / h).T, np.full((J, 1), planner.d_min_m)], axis=1)
+        band_hi = np.concatenate([(np.where(h > 0, high, low) / h).T, np.full((J, 1), planner.d_max_m)], axis=1)
+        self._band = np.stack([band_lo, band_hi])  # (2, J, rows + 1): the lower and the upper bounds
         f_t = np.concatenate([(band_f / h).transpose(0, 2, 1), np.zeros((3, J, 1))], axis=2)
         self._band_f = f_t.reshape(3, -1)  # (3, J * (rows + 1))
-        self._band_shape = self._band_lo.shape
+        self._band_shape = band_lo.shape
         self._t_ab = np.empty((M, 2))  # (T_a, T_b) per end distance
+        xg = g.limit_x_m  # the ramp-end bound's dense end distances (_x_e_max): their powers 0..2
+        self._limit_x_pow, self._six = np.stack([np.ones_like(xg), xg, xg * xg], axis=1), np.arange(6.0)
         # bin centres (plan.spread) as weights of (lo, hi): x_e across the band, T across each x_e's durations
         self._frac_m, self._frac_n = (np.stack([1.0 - f, f]) for f in (spread(0.0, 1.0, M), spread(0.0, 1.0, N)))
         self._frac_m = self._frac_m.T  # (M, 2)
@@ -294,9 +297,10 @@ class ArrowClusterPlanner:
         # -s_x t_gap v_AV (after the motion stage); its own buffer when the post rows outnumber the spare
         self._neg_tv = flat[: kx * C].reshape(kx, M, N) if kx * C <= flat.size else np.empty((kx, M, N), dtype=dt)
         self._ys = np.empty((kx, M, N), dtype=dt)  # y~, post rows = y_target
+        self._ys_target = math.nan  # the y_target the post rows hold
         self._pred_t = np.empty((kx, M, N))  # prediction times t_k = T s_k, then T + tau_p (predict())
         self._pred_t32 = np.empty((kx, M, N), dtype=dt)  # the same for obstacles moving sideways
-        self._t_pow = np.ones((M, 9, N))  # T^-5 .. T^3 per candidate (float64, the losses)
+        self._t_pow = np.ones((9, M, N))  # T^-5 .. T^3 per candidate (float64, the losses)
         # obstacle rows: dx~ + rear~ = lhs . (x_e, T, T^2, 1); the obstacle's speed enters
         # column 1 (times -s_x t/T) and its start gap column 3
         self._t_over_T = np.concatenate([-sx * s, np.full(P, -sx)])
@@ -406,28 +410,28 @@ class ArrowClusterPlanner:
         x_e_max = self._x_e_max(a_y, x_limit_m - start.x_m, clear_y_m, 1.0 if y_target_m >= y_s else -1.0)
         x_e, t_e = self._sample(v0, a0, v1, x_e_max)
         xp = x_e[:, None] ** self._xe_pow  # (M, 8): x_e^2 .. x_e^-5
-        tp = self._t_pow  # (M, 9, N): T^-5 .. T^3
-        tp[:, 6] = t_e
-        np.multiply(t_e, t_e, out=tp[:, 7])
-        np.multiply(tp[:, 7], t_e, out=tp[:, 8])
-        np.divide(1.0, t_e, out=tp[:, 4])
+        tp = self._t_pow  # (9, M, N): T^-5 .. T^3
+        tp[6] = t_e
+        np.multiply(t_e, t_e, out=tp[7])
+        np.multiply(tp[7], t_e, out=tp[8])
+        np.divide(1.0, t_e, out=tp[4])
         for k in range(3, -1, -1):  # T^-k = T^-(k-1) T^-1, k = 2..5 (an accumulate in place copies its input)
-            np.multiply(tp[:, k + 1], tp[:, 4], out=tp[:, k])
+            np.multiply(tp[k + 1], tp[4], out=tp[k])
         xe_c, inv_xe = xp[:, 1:2], xp[:, 3:4]
         # 2. build: x' and x'' (k, m, n); u = x/x_e (m, k, n) and its powers; y~, y', y'' per m
         mix = self._x_mix
         mix[0, 0], mix[1, 1], mix[2, 1], mix[3, 2] = 1.0, v0, v1, a0
         np.matmul(self._x_tab, mix, out=self._lhs)
         rd, ro, ru = self._rhs_d, self._rhs_o, self._rhs_u
-        np.multiply(xe_c, tp[:, 4], out=rd[0, 0])
+        np.multiply(xe_c, tp[4], out=rd[0, 0])
         if self._free_end:
             ro[4] = rd[0, 0]
         rd[0, 2] = t_e
-        np.multiply(xe_c, tp[:, 3], out=rd[1, 0])
-        rd[1, 1] = tp[:, 4]
+        np.multiply(xe_c, tp[3], out=rd[1, 0])
+        rd[1, 1] = tp[4]
         ro[0] = xe_c
-        ro[1:3] = tp[:, 6:8].transpose(1, 0, 2)
-        np.multiply(tp[:, 6:8], inv_xe[:, :, None], out=ru[:, 1:])
+        ro[1:3] = tp[6:8]
+        np.multiply(tp[6:8].transpose(1, 0, 2), inv_xe[:, :, None], out=ru[:, 1:])
         np.matmul(self._lhs[1:], rd.reshape(2, 3, M * N), out=self._xd_xdd.reshape(2, K, M * N))
         p = self._pow
         np.matmul(self._lhs[0], ru, out=p[0].reshape(M, K, N))
@@ -442,7 +446,8 @@ class ArrowClusterPlanner:
         y_mk = self._y_mk.reshape(M, R, K, N)
         self._ys[:K] = y_mk[:, 0].transpose(1, 0, 2)
         self._yd[...] = y_mk[:, 1:].transpose(1, 2, 0, 3)
-        self._ys[K:] = self._sy * y_target_m
+        if y_target_m != self._ys_target:  # the post rows: the AV on the target lane's centre
+            self._ys[K:], self._ys_target = self._sy * y_target_m, y_target_m
 
         # 4. check: motion, then traffic (the risk distances come out of the traffic stage); one
         # reason per candidate: the first failing row (REASONS order), "ok" when none
@@ -457,7 +462,7 @@ class ArrowClusterPlanner:
         np.greater(mot_max, self._hi, out=self._fail_tmp)
         rows |= self._fail_tmp
         v1_of = (2.0, -v0, -a0 / 6.0) if self._free_end else (0.0, v1, 0.0)
-        v_end = (2.0 * xe_c * tp[:, 4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
+        v_end = (2.0 * xe_c * tp[4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
         # the traffic stage's flags come after the kinematic ones: when no candidate can be driven
         # they change no reason, and no risk picks a candidate
         kinematic: NDArray[np.bool_] = np.logical_or.reduce(fails[:-2], axis=0)
@@ -468,14 +473,13 @@ class ArrowClusterPlanner:
         reason = self._code_of_row[fails.argmax(axis=0).ravel()]
 
         # 3. score: closed forms and the arc length (float64); U_risk NaN when not computed
-        i_yx = self._yx_integrals(rows_y[:, 6 * R :], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
-        u_yx = self._w_yx @ i_yx
+        yx = self._yx_integrals(rows_y[:, 6 * R :], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (5, M)
         i_xt, u_xt, b_coef = self._xt_integrals(xp, v0, v1, a0, desired_speed_mps)
         if d_min is not None:
             u_risk = risk_term(d_min.astype(float)).sum(axis=0)
         else:
             u_risk = np.full((M, N), math.nan if obstacles else 0.0)  # not computed (the plan fails)
-        return self._result(start, t_now_s, x_e, t_e, v_end, a_coef, b_coef, i_yx, i_xt, u_yx, u_xt, u_risk, reason)
+        return self._result(start, t_now_s, x_e, t_e, v_end, a_coef, b_coef, yx, i_xt, u_xt, u_risk, reason)
 
     def is_safe(self, trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour]) -> bool:
         """Whether the rest of an accepted plan still keeps the collision rule (see
@@ -492,17 +496,18 @@ class ArrowClusterPlanner:
             return room
         xg = self.grid.limit_x_m
         u = np.minimum(max(room, 0.0), xg) / xg  # where the curve of end distance x is at the ramp end
-        alpha = np.stack([np.ones_like(xg), xg, xg * xg], axis=1) @ a_y  # (L, 6)
-        y_at = (alpha * u[:, None] ** np.arange(6.0)).sum(axis=1)
+        alpha = self._limit_x_pow @ a_y  # (L, 6)
+        y_at = (alpha * u[:, None] ** self._six).sum(axis=1)
         return crossing_bound(xg, toward * (y_at - clear_y))
 
     def _sample(self, v0: float, a0: float, v1: float, x_e_max: float) -> tuple[_F64, _F64]:
         """Stage 1: x_e (M,) and T (M, N) in the kinematic band (module docstring), x_e <= ``x_e_max``."""
         cfg, t_j = self.cfg, self.grid.band_t_s
-        self._band_hi[:, -1] = min(cfg.d_max_m, x_e_max)
+        self._band[1, :, -1] = min(cfg.d_max_m, x_e_max)
         f = (np.array([v0, v1, a0]) @ self._band_f).reshape(self._band_shape)
-        lo = np.maximum.reduce(self._band_lo - f, axis=1)  # (J,) the end distances duration T_j can drive
-        hi = np.minimum.reduce(self._band_hi - f, axis=1)
+        bounds = self._band - f
+        lo = np.maximum.reduce(bounds[0], axis=1)  # (J,) the end distances duration T_j can drive
+        hi = np.minimum.reduce(bounds[1], axis=1)
         drivable = lo <= hi
         if not drivable.all():
             if not drivable.any():
@@ -518,7 +523,7 @@ class ArrowClusterPlanner:
         return x_e, t_ab @ self._frac_n
 
     def _yx_integrals(self, dy_du: _F64, x_e: _F64, xp: _F64, c_y: _F64) -> _F64:
-        """(arc length, int y''^2 dx, int y'''^2 dx) per m, (3, M).
+        """(x_e, U_yx, arc length, int y''^2 dx, int y'''^2 dx) per m, (5, M): the y-x side of the table.
 
         ``dy_du`` (M, G): dy/du at the arc-length nodes (u = x/x_e); ``c_y`` = (y_s, y_t, y'_s, y''_s). The two
         squared-derivative integrals are x_e^(1-2r) v^T G_r v with v = (y_s, y_t, x_e y'_s,
@@ -526,9 +531,10 @@ class ArrowClusterPlanner:
         """
         slope = dy_du * xp[:, 3:4]  # y' = (dy/du) / x_e at the quadrature nodes, (M, G)
         arc = x_e * (np.sqrt(1.0 + slope * slope) @ self.grid.arc_w)
-        out = np.empty((3, x_e.size))
-        out[0] = arc
-        np.matmul(((c_y[:, None] * c_y).reshape(-1) @ self._yx_map).reshape(2, -1), xp.T, out=out[1:])
+        out = np.empty((5, x_e.size))
+        out[0], out[2] = x_e, arc
+        np.matmul(((c_y[:, None] * c_y).reshape(-1) @ self._yx_map).reshape(2, -1), xp.T, out=out[3:])
+        np.matmul(self._w_yx, out[2:], out=out[1])  # eq. 9
         return out
 
     def _xt_integrals(self, xp: _F64, v0: float, v1: float, a0: float, v_des: float) -> tuple[_F64, _F64, _F64]:
@@ -537,10 +543,10 @@ class ArrowClusterPlanner:
         All are sums of monomials x_e^q T^k (:func:`_xt_monomial_map`): per m the coefficients,
         then one batched matmul against the powers of T.
         """
-        M, _, N = self._t_pow.shape
+        _, M, N = self._t_pow.shape
         c = np.array([1.0, v0, v1, a0, v_des])
         g = c @ (c @ self._xt_map).reshape(5, -1)  # (3 * 10 * 9,) by x_e power
-        rows = (xp[:, 2::-1] @ g.reshape(3, 90)).reshape(M, 10, 9) @ self._t_pow  # (M, 10, N)
+        rows = (xp[:, 2::-1] @ g.reshape(3, 90)).reshape(M, 10, 9) @ self._t_pow.transpose(1, 0, 2)  # (M, 10, N)
         losses = np.ascontiguousarray(rows[:, :4].transpose(1, 0, 2))
         return losses[:3], losses[3], rows[:, 4:].transpose(0, 2, 1).reshape(M * N, 6)
 
@@ -846,20 +852,17 @@ class ArrowClusterPlanner:
         v_end: _F64,
         a_coef: _F64,
         b_coef: _F64,
-        i_yx: _F64,
+        yx: _F64,
         i_xt: _F64,
-        u_yx: _F64,
         u_xt: _F64,
         u_risk: _F64,
         reason: NDArray[np.int8],
     ) -> Plan:
         cfg = self.cfg
         M, N = self.grid.shape
-        u_total = (cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
+        u_total = (cfg.w_yx * yx[1, :, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
         feasible = reason == 0
-        grid_m = np.empty((5, M, N))  # the y-x side depends on m only
-        grid_m[0], grid_m[1], grid_m[2:] = x_e[:, None], u_yx[:, None], i_yx[:, :, None]
-        by_m = grid_m.reshape(5, -1)
+        by_m = np.repeat(yx, N, axis=1)  # the y-x side depends on m only
         table = CandidateTable(
             m=self._m_idx,
             n=self._n_idx,
