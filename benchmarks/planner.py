@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import statistics
 import time
@@ -213,11 +214,10 @@ def main() -> None:
             plan_reference(cfgs[n], vehicle, PlanRequest(start, **kwargs))
             loop[n].append(time.perf_counter() - t0)
     for n in SIZES:  # same answer, or the timing means nothing
-        a, r = (
-            planners[n].plan(PlanRequest(start, **kwargs)),
-            plan_reference(cfgs[n], vehicle, PlanRequest(start, **kwargs)),
-        )
-        assert a.chosen == r.chosen and np.array_equal(a.candidates.reason, r.candidates.reason), n
+        for planner, rate in ((planners[n], math.inf), (rated[n], 0.5)):
+            a = planner.plan(PlanRequest(start, **kwargs))
+            r = plan_reference(cfgs[n], vehicle, PlanRequest(start, **kwargs), max_steer_rate_radps=rate)
+            assert a.chosen == r.chosen and np.array_equal(a.candidates.reason, r.candidates.reason), (n, rate)
 
     print(
         f"planner benchmark: {len(kwargs['obstacles'])} obstacles, 50 risk samples, "

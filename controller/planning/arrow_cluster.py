@@ -61,7 +61,12 @@ in u = x/x_e; y(x(t_k)) needs the powers of u and one batched matmul over m. The
 sample arithmetic runs in ``sample_dtype`` (float32 by default: positions are relative
 to the start and resolve to < 0.1 mm; the band, the coefficients and the losses stay
 float64) on preallocated buffers laid out (sample, m, n), so the reductions over the
-samples run on contiguous rows and give the candidate table's order. One planner
+samples run on contiguous rows and give the candidate table's order. The steering rate
+(14 operations a sample) is computed only when a bound from the motion stage's maxima says a
+sample may break its limit. The traffic stage runs in passes of a few obstacles; with more
+than one pass, dy^2 and the lateral overlap are computed once per lane (a fleet's AV sees many
+vehicles on two lanes), and a plan asked with ``score_undrivable=False`` checks the obstacles
+nearest the AV first and stops once no candidate is left. One planner
 instance per thread (it owns the buffers). ``tests/oracles/planner_reference.py`` is
 a per-candidate loop over the same equations, used by the tests and the benchmark.
 """
