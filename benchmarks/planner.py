@@ -12,7 +12,9 @@ take turns, and reported as the median (and 10th/90th percentile) of single-plan
 wall times; "tilted" repeats the vectorised timing with the obstacles at a 0.01 rad
 heading (lateral motion: the general, slower prediction path); "rate" with the steering-rate
 check of the proposed method (``tracking.max_steer_rate_radps`` = 0.5 rad/s: the third derivative of y(x) and one more
-motion row).
+motion row). ``--before REV`` adds the "rate" timing of ``controller/planning/arrow_cluster.py`` as it was at git
+revision REV (that file only, run on this tree's other modules), in the same turns, after checking that it
+gives the same candidate table bit for bit.
 """
 
 from __future__ import annotations
@@ -22,7 +24,10 @@ import dataclasses
 import math
 import os
 import statistics
+import subprocess
 import time
+import types
+from pathlib import Path
 
 import numpy as np
 
@@ -33,6 +38,18 @@ from tests.oracles.planner_reference import plan_reference
 
 SIZES = (10, 20, 40)
 BLOCK = 20  # consecutive plans per size and turn
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def planner_at(rev: str) -> type[ArrowClusterPlanner]:
+    """``ArrowClusterPlanner`` of ``controller/planning/arrow_cluster.py`` at git revision ``rev``, that file
+    alone (it imports the rest from this tree), to time side by side with this tree's in the same run."""
+    path = "controller/planning/arrow_cluster.py"
+    src = subprocess.run(["git", "show", f"{rev}:{path}"], cwd=ROOT, check=True, capture_output=True, text=True)
+    module = types.ModuleType(f"arrow_cluster_at_{rev}")
+    exec(compile(src.stdout, f"{rev}:{path}", "exec"), module.__dict__)
+    cls: type[ArrowClusterPlanner] = module.ArrowClusterPlanner
+    return cls
 
 
 def scene(*, heading_rad: float = 0.0) -> tuple[VehicleState, list[Neighbour], dict]:
@@ -170,6 +187,7 @@ def main() -> None:
         "--sweep", metavar="DIR", help="instead of timing: the first plans of a sweep's runs (first_plan_stats)"
     )
     ap.add_argument("--why", action="store_true", help="with --sweep: where the choice lies (first_plan_bound_stats)")
+    ap.add_argument("--before", metavar="REV", help="also time the steering-rate planner of this git revision")
     args = ap.parse_args()
     if args.sweep:
         stats = first_plan_stats(args.sweep) | (first_plan_bound_stats(args.sweep) if args.why else {})
@@ -182,6 +200,8 @@ def main() -> None:
     planners = {n: ArrowClusterPlanner(cfgs[n], vehicle) for n in SIZES}
     tilted = {n: ArrowClusterPlanner(cfgs[n], vehicle) for n in SIZES}
     rated = {n: ArrowClusterPlanner(cfgs[n], vehicle, max_steer_rate_radps=0.5) for n in SIZES}
+    old = planner_at(args.before) if args.before else None
+    before = {n: old(cfgs[n], vehicle, max_steer_rate_radps=0.5) for n in SIZES} if old else {}
     _, _, kwargs_tilted = scene(heading_rad=0.01)
 
     # warm-up (buffers, BLAS threads, caches) and a correctness cross-check
@@ -190,9 +210,19 @@ def main() -> None:
             planners[n].plan(PlanRequest(start, **kwargs))
             tilted[n].plan(PlanRequest(start, **kwargs_tilted))
             rated[n].plan(PlanRequest(start, **kwargs))
+            if before:
+                before[n].plan(PlanRequest(start, **kwargs))
+    for n, planner in before.items():  # the same table bit for bit, or the comparison means nothing
+        a, b = (
+            rated[n].plan(PlanRequest(start, **kwargs)).candidates,
+            planner.plan(PlanRequest(start, **kwargs)).candidates,
+        )
+        for name in b.COLUMNS:
+            assert np.array_equal(getattr(a, name), getattr(b, name)), (n, name)
     vec: dict[int, list[float]] = {n: [] for n in SIZES}
     vec_tilted: dict[int, list[float]] = {n: [] for n in SIZES}
     vec_rated: dict[int, list[float]] = {n: [] for n in SIZES}
+    vec_before: dict[int, list[float]] = {n: [] for n in SIZES}
     # blocks of BLOCK consecutive plans (a loop replanning every step), the sizes taking
     # turns so that machine noise hits every size alike
     for _ in range(max(1, args.repeats // BLOCK)):
@@ -201,6 +231,7 @@ def main() -> None:
                 (planners[n], kwargs, vec[n]),
                 (tilted[n], kwargs_tilted, vec_tilted[n]),
                 (rated[n], kwargs, vec_rated[n]),
+                *([(before[n], kwargs, vec_before[n])] if before else []),
             )
             for planner, kw, out in turns:
                 for _ in range(BLOCK):
@@ -239,11 +270,19 @@ def main() -> None:
             f" | {lmed * 1e3:>7.1f}ms {1 / lmed:>8.1f} {lmed / c * 1e6:>8.1f} | {lmed / med:>7.0f}x"
         )
     med20, loop20 = _percentiles(vec[20])[1], statistics.median(loop[20])
+    rate20 = _percentiles(vec_rated[20])[1]
     print(
         f"20x20 median {med20 * 1e3:.3f} ms per plan ({med20 / 400 * 1e6:.2f} us per candidate), "
         f"{loop20 / med20:.0f}x faster than the per-candidate loop ({loop20 * 1e3:.1f} ms); "
-        f"with the steering-rate check {_percentiles(vec_rated[20])[1] * 1e3:.3f} ms"
+        f"with the steering-rate check {rate20 * 1e3:.3f} ms"
     )
+    for n in before:
+        old_med = _percentiles(vec_before[n])[1]
+        new_med = _percentiles(vec_rated[n])[1]
+        print(
+            f"{n}x{n} with the steering-rate check: {new_med * 1e3:.3f} ms against {old_med * 1e3:.3f} ms at "
+            f"{args.before} in the same run (ratio {new_med / old_med:.3f})"
+        )
 
 
 if __name__ == "__main__":
