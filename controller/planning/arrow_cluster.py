@@ -61,7 +61,12 @@ in u = x/x_e; y(x(t_k)) needs the powers of u and one batched matmul over m. The
 sample arithmetic runs in ``sample_dtype`` (float32 by default: positions are relative
 to the start and resolve to < 0.1 mm; the band, the coefficients and the losses stay
 float64) on preallocated buffers laid out (sample, m, n), so the reductions over the
-samples run on contiguous rows and give the candidate table's order. One planner
+samples run on contiguous rows and give the candidate table's order. The steering rate
+(14 operations a sample) is computed only when a bound from the motion stage's maxima says a
+sample may break its limit. The traffic stage runs in passes of a few obstacles; with more
+than one pass, dy^2 and the lateral overlap are computed once per lane (a fleet's AV sees many
+vehicles on two lanes), and a plan asked with ``score_undrivable=False`` checks the obstacles
+nearest the AV first and stops once no candidate is left. One planner
 instance per thread (it owns the buffers). ``tests/oracles/planner_reference.py`` is
 a per-candidate loop over the same equations, used by the tests and the benchmark.
 """
@@ -116,6 +121,8 @@ _MOTION = ("speed", "accel", "curvature", "lat_accel", "steer_rate")  # rows of 
 # candidates) stay near the L2 cache size; a fleet's AV can see 20 or more vehicles
 OBSTACLE_CHUNK = 3
 _F64 = NDArray[np.float64]
+# the steering-rate bound's margin below the limit (_motion): far more than float32 rounding (~1e-6)
+RATE_MARGIN = 1e-3
 _FAR = 1e300  # "unreachable" in the running bounds of the band (finite: it enters an interpolation)
 
 
@@ -196,6 +203,7 @@ class ArrowClusterPlanner:
         motion = _MOTION if self._rate else _MOTION[:-1]
         R = self._orders = 4 if self._rate else 3  # y, y', y'' (and y^(3)) per sample
         bounds = self.limits.bounds()
+        self._rate_safe = bounds["steer_rate"][1] * (1.0 - RATE_MARGIN)
         self._lo = np.array([bounds[r][0] for r in motion])[:, None, None]
         self._hi = np.array([bounds[r][1] for r in motion])[:, None, None]
         dt = self._dt = np.dtype(sample_dtype)
@@ -241,12 +249,15 @@ class ArrowClusterPlanner:
         # laid out (J, rows + 1): a reduction per duration over contiguous rows; the last column is
         # eq. 5's d_min / d_max (no dependence on the state)
         J = t_j.size
-        self._band_lo = np.concatenate([(np.where(h > 0, low, high) / h).T, np.full((J, 1), planner.d_min_m)], axis=1)
-        self._band_hi = np.concatenate([(np.where(h > 0, high, low) / h).T, np.full((J, 1), planner.d_max_m)], axis=1)
+        band_lo = np.concatenate([(np.where(h > 0, low, high) / h).T, np.full((J, 1), planner.d_min_m)], axis=1)
+        band_hi = np.concatenate([(np.where(h > 0, high, low) / h).T, np.full((J, 1), planner.d_max_m)], axis=1)
+        self._band = np.stack([band_lo, band_hi])  # (2, J, rows + 1): the lower and the upper bounds
         f_t = np.concatenate([(band_f / h).transpose(0, 2, 1), np.zeros((3, J, 1))], axis=2)
         self._band_f = f_t.reshape(3, -1)  # (3, J * (rows + 1))
-        self._band_shape = self._band_lo.shape
+        self._band_shape = band_lo.shape
         self._t_ab = np.empty((M, 2))  # (T_a, T_b) per end distance
+        xg = g.limit_x_m  # the ramp-end bound's dense end distances (_x_e_max): their powers 0..2
+        self._limit_x_pow, self._six = np.stack([np.ones_like(xg), xg, xg * xg], axis=1), np.arange(6.0)
         # bin centres (plan.spread) as weights of (lo, hi): x_e across the band, T across each x_e's durations
         self._frac_m, self._frac_n = (np.stack([1.0 - f, f]) for f in (spread(0.0, 1.0, M), spread(0.0, 1.0, N)))
         self._frac_m = self._frac_m.T  # (M, 2)
@@ -291,13 +302,15 @@ class ArrowClusterPlanner:
         # -s_x t_gap v_AV (after the motion stage); its own buffer when the post rows outnumber the spare
         self._neg_tv = flat[: kx * C].reshape(kx, M, N) if kx * C <= flat.size else np.empty((kx, M, N), dtype=dt)
         self._ys = np.empty((kx, M, N), dtype=dt)  # y~, post rows = y_target
+        self._ys_target = math.nan  # the y_target the post rows hold
         self._pred_t = np.empty((kx, M, N))  # prediction times t_k = T s_k, then T + tau_p (predict())
         self._pred_t32 = np.empty((kx, M, N), dtype=dt)  # the same for obstacles moving sideways
-        self._t_pow = np.ones((M, 9, N))  # T^-5 .. T^3 per candidate (float64, the losses)
+        self._t_pow = np.ones((9, M, N))  # T^-5 .. T^3 per candidate (float64, the losses)
         # obstacle rows: dx~ + rear~ = lhs . (x_e, T, T^2, 1); the obstacle's speed enters
         # column 1 (times -s_x t/T) and its start gap column 3
         self._t_over_T = np.concatenate([-sx * s, np.full(P, -sx)])
         self._tau_col = np.concatenate([np.zeros(K), -sx * g.post_tau_s])
+        self._sx_tau = sx * g.post_tau_s
         self._lhs_base = np.zeros((kx, self._n_cols))
         self._lhs_base[K:, 0] = sx
 
@@ -309,6 +322,15 @@ class ArrowClusterPlanner:
         self._code_of_row = np.array(list(range(1, len(REASONS))) + [0], dtype=np.int8)
         self._obs_cap = 0
         self._grow(3)  # FV, RV and the ramp leader; more obstacles reallocate
+        # per plan: the prediction times by dtype; the lanes' slots (obstacles on a fixed y) by y~0 and (y~0, w~^2)
+        self._times_of: dict[str, NDArray[np.floating[Any]]] = {}
+        self._lane_dy: dict[float, int] = {}
+        self._lane_lat: dict[tuple[float, float], int] = {}
+        self._lane_dy2: NDArray[np.floating[Any]] = np.empty((0, kx, M, N), dtype=dt)
+        self._lane_overlap: NDArray[np.bool_] = np.empty((0, kx, M, N), dtype=bool)
+        self._lane_cap = 0
+        self._grow_lanes(2)  # the main lane and the ramp lane
+        self._dist = np.empty((3, M, N), dtype=dt)  # risk distances per obstacle, in the order of the passes
         mi, ni = np.meshgrid(np.arange(M), np.arange(N), indexing="ij")
         self._m_idx, self._n_idx = mi.ravel(), ni.ravel()
         for a in (self._m_idx, self._n_idx):
@@ -331,12 +353,31 @@ class ArrowClusterPlanner:
         self._obs_lhs = np.empty((count, self._kx, self._n_cols), dtype=self._dt)
         self._obs_cap = count
 
+    def _grow_lanes(self, count: int) -> None:
+        """(Re)allocate the per-lane buffers for at least ``count`` lanes (keeping those in use)."""
+        if count <= self._lane_cap:
+            return
+        count = max(count, 2 * self._lane_cap)
+        shape = (count, *self._ys.shape)
+        dy2, lat = np.empty(shape, dtype=self._dt), np.empty(shape, dtype=bool)
+        if self._lane_cap:
+            dy2[: self._lane_cap], lat[: self._lane_cap] = self._lane_dy2, self._lane_overlap
+        self._lane_dy2, self._lane_overlap, self._lane_cap = dy2, lat, count
+
+    def _grow_dist(self, count: int) -> None:
+        if count > self._dist.shape[0]:
+            self._dist = np.empty((count, *self._dist.shape[1:]), dtype=self._dt)
+
     def plan(self, request: PlanRequest, *, score_undrivable: bool = True) -> Plan:
         """Sample, build, score and check all M x N candidates for ``request``; pick the cheapest feasible.
 
-        ``score_undrivable=False``: when no candidate passes the kinematic checks, skip the traffic
-        stage (the plan fails either way, with the same reasons; U_risk is then NaN). A caller that
-        keeps only plans that succeed (the control loop) saves the obstacle work.
+        ``score_undrivable=False``, for a caller that keeps only plans that succeed (the control loop):
+        a plan that fails costs what it takes to know it fails. When no candidate passes the
+        kinematic checks the traffic stage is skipped; when the obstacles checked so far (nearest the
+        AV first) leave no candidate, the rest are. ``reasons``, ``feasible`` and every candidate's
+        ``reason`` are then those of the full plan (each candidate the kinematic checks pass collides
+        with some obstacle: "collision"), ``U_risk`` and ``U_total`` are NaN. A plan that succeeds is
+        the full plan, bit for bit.
         """
         start, y_target_m, x_limit_m, clear_y_m = (
             request.start,
@@ -374,28 +415,28 @@ class ArrowClusterPlanner:
         x_e_max = self._x_e_max(a_y, x_limit_m - start.x_m, clear_y_m, 1.0 if y_target_m >= y_s else -1.0)
         x_e, t_e = self._sample(v0, a0, v1, x_e_max)
         xp = x_e[:, None] ** self._xe_pow  # (M, 8): x_e^2 .. x_e^-5
-        tp = self._t_pow  # (M, 9, N): T^-5 .. T^3
-        tp[:, 6] = t_e
-        np.multiply(t_e, t_e, out=tp[:, 7])
-        np.multiply(tp[:, 7], t_e, out=tp[:, 8])
-        np.divide(1.0, t_e, out=tp[:, 4])
-        tp[:, :4] = tp[:, 4:5]
-        np.multiply.accumulate(tp[:, 4::-1], axis=1, out=tp[:, 4::-1])  # T^-k = T^-(k-1) / T, k = 2..5
+        tp = self._t_pow  # (9, M, N): T^-5 .. T^3
+        tp[6] = t_e
+        np.multiply(t_e, t_e, out=tp[7])
+        np.multiply(tp[7], t_e, out=tp[8])
+        np.divide(1.0, t_e, out=tp[4])
+        for k in range(3, -1, -1):  # T^-k = T^-(k-1) T^-1, k = 2..5 (an accumulate in place copies its input)
+            np.multiply(tp[k + 1], tp[4], out=tp[k])
         xe_c, inv_xe = xp[:, 1:2], xp[:, 3:4]
         # 2. build: x' and x'' (k, m, n); u = x/x_e (m, k, n) and its powers; y~, y', y'' per m
         mix = self._x_mix
         mix[0, 0], mix[1, 1], mix[2, 1], mix[3, 2] = 1.0, v0, v1, a0
         np.matmul(self._x_tab, mix, out=self._lhs)
         rd, ro, ru = self._rhs_d, self._rhs_o, self._rhs_u
-        np.multiply(xe_c, tp[:, 4], out=rd[0, 0])
+        np.multiply(xe_c, tp[4], out=rd[0, 0])
         if self._free_end:
             ro[4] = rd[0, 0]
         rd[0, 2] = t_e
-        np.multiply(xe_c, tp[:, 3], out=rd[1, 0])
-        rd[1, 1] = tp[:, 4]
+        np.multiply(xe_c, tp[3], out=rd[1, 0])
+        rd[1, 1] = tp[4]
         ro[0] = xe_c
-        ro[1:3] = tp[:, 6:8].transpose(1, 0, 2)
-        np.multiply(tp[:, 6:8], inv_xe[:, :, None], out=ru[:, 1:])
+        ro[1:3] = tp[6:8]
+        np.multiply(tp[6:8].transpose(1, 0, 2), inv_xe[:, :, None], out=ru[:, 1:])
         np.matmul(self._lhs[1:], rd.reshape(2, 3, M * N), out=self._xd_xdd.reshape(2, K, M * N))
         p = self._pow
         np.matmul(self._lhs[0], ru, out=p[0].reshape(M, K, N))
@@ -410,7 +451,8 @@ class ArrowClusterPlanner:
         y_mk = self._y_mk.reshape(M, R, K, N)
         self._ys[:K] = y_mk[:, 0].transpose(1, 0, 2)
         self._yd[...] = y_mk[:, 1:].transpose(1, 2, 0, 3)
-        self._ys[K:] = self._sy * y_target_m
+        if y_target_m != self._ys_target:  # the post rows: the AV on the target lane's centre
+            self._ys[K:], self._ys_target = self._sy * y_target_m, y_target_m
 
         # 4. check: motion, then traffic (the risk distances come out of the traffic stage); one
         # reason per candidate: the first failing row (REASONS order), "ok" when none
@@ -425,23 +467,24 @@ class ArrowClusterPlanner:
         np.greater(mot_max, self._hi, out=self._fail_tmp)
         rows |= self._fail_tmp
         v1_of = (2.0, -v0, -a0 / 6.0) if self._free_end else (0.0, v1, 0.0)
-        v_end = (2.0 * xe_c * tp[:, 4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
+        v_end = (2.0 * xe_c * tp[4] - v0 - a0 / 6.0 * t_e) if self._free_end else np.full((M, N), v1)
         # the traffic stage's flags come after the kinematic ones: when no candidate can be driven
         # they change no reason, and no risk picks a candidate
-        drivable = score_undrivable or not fails[:-2].any(axis=0).all()
-        collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of) if drivable else (None, None)
+        kinematic: NDArray[np.bool_] = np.logical_or.reduce(fails[:-2], axis=0)
+        drivable = score_undrivable or not kinematic.all()
+        alive = None if score_undrivable else ~kinematic
+        collision, d_min = self._traffic(start, obstacles, t_e, v_end, v1_of, alive) if drivable else (None, None)
         fails[-2] = False if collision is None else collision
         reason = self._code_of_row[fails.argmax(axis=0).ravel()]
 
         # 3. score: closed forms and the arc length (float64); U_risk NaN when not computed
-        i_yx = self._yx_integrals(rows_y[:, 6 * R :], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (3, M)
-        u_yx = self._w_yx @ i_yx
+        yx = self._yx_integrals(rows_y[:, 6 * R :], x_e, xp, np.array([y_s, y_target_m, yp_s, ypp_s]))  # (5, M)
         i_xt, u_xt, b_coef = self._xt_integrals(xp, v0, v1, a0, desired_speed_mps)
         if d_min is not None:
             u_risk = risk_term(d_min.astype(float)).sum(axis=0)
         else:
-            u_risk = np.full((M, N), 0.0 if drivable or not obstacles else math.nan)
-        return self._result(start, t_now_s, x_e, t_e, v_end, a_coef, b_coef, i_yx, i_xt, u_yx, u_xt, u_risk, reason)
+            u_risk = np.full((M, N), math.nan if obstacles else 0.0)  # not computed (the plan fails)
+        return self._result(start, t_now_s, x_e, t_e, v_end, a_coef, b_coef, yx, i_xt, u_xt, u_risk, reason)
 
     def is_safe(self, trajectory: QuinticTrajectory, *, t_from_s: float, obstacles: Sequence[Neighbour]) -> bool:
         """Whether the rest of an accepted plan still keeps the collision rule (see
@@ -458,17 +501,18 @@ class ArrowClusterPlanner:
             return room
         xg = self.grid.limit_x_m
         u = np.minimum(max(room, 0.0), xg) / xg  # where the curve of end distance x is at the ramp end
-        alpha = np.stack([np.ones_like(xg), xg, xg * xg], axis=1) @ a_y  # (L, 6)
-        y_at = (alpha * u[:, None] ** np.arange(6.0)).sum(axis=1)
+        alpha = self._limit_x_pow @ a_y  # (L, 6)
+        y_at = (alpha * u[:, None] ** self._six).sum(axis=1)
         return crossing_bound(xg, toward * (y_at - clear_y))
 
     def _sample(self, v0: float, a0: float, v1: float, x_e_max: float) -> tuple[_F64, _F64]:
         """Stage 1: x_e (M,) and T (M, N) in the kinematic band (module docstring), x_e <= ``x_e_max``."""
         cfg, t_j = self.cfg, self.grid.band_t_s
-        self._band_hi[:, -1] = min(cfg.d_max_m, x_e_max)
+        self._band[1, :, -1] = min(cfg.d_max_m, x_e_max)
         f = (np.array([v0, v1, a0]) @ self._band_f).reshape(self._band_shape)
-        lo = np.maximum.reduce(self._band_lo - f, axis=1)  # (J,) the end distances duration T_j can drive
-        hi = np.minimum.reduce(self._band_hi - f, axis=1)
+        bounds = self._band - f
+        lo = np.maximum.reduce(bounds[0], axis=1)  # (J,) the end distances duration T_j can drive
+        hi = np.minimum.reduce(bounds[1], axis=1)
         drivable = lo <= hi
         if not drivable.all():
             if not drivable.any():
@@ -484,7 +528,7 @@ class ArrowClusterPlanner:
         return x_e, t_ab @ self._frac_n
 
     def _yx_integrals(self, dy_du: _F64, x_e: _F64, xp: _F64, c_y: _F64) -> _F64:
-        """(arc length, int y''^2 dx, int y'''^2 dx) per m, (3, M).
+        """(x_e, U_yx, arc length, int y''^2 dx, int y'''^2 dx) per m, (5, M): the y-x side of the table.
 
         ``dy_du`` (M, G): dy/du at the arc-length nodes (u = x/x_e); ``c_y`` = (y_s, y_t, y'_s, y''_s). The two
         squared-derivative integrals are x_e^(1-2r) v^T G_r v with v = (y_s, y_t, x_e y'_s,
@@ -492,9 +536,10 @@ class ArrowClusterPlanner:
         """
         slope = dy_du * xp[:, 3:4]  # y' = (dy/du) / x_e at the quadrature nodes, (M, G)
         arc = x_e * (np.sqrt(1.0 + slope * slope) @ self.grid.arc_w)
-        out = np.empty((3, x_e.size))
-        out[0] = arc
-        np.matmul(((c_y[:, None] * c_y).reshape(-1) @ self._yx_map).reshape(2, -1), xp.T, out=out[1:])
+        out = np.empty((5, x_e.size))
+        out[0], out[2] = x_e, arc
+        np.matmul(((c_y[:, None] * c_y).reshape(-1) @ self._yx_map).reshape(2, -1), xp.T, out=out[3:])
+        np.matmul(self._w_yx, out[2:], out=out[1])  # eq. 9
         return out
 
     def _xt_integrals(self, xp: _F64, v0: float, v1: float, a0: float, v_des: float) -> tuple[_F64, _F64, _F64]:
@@ -503,18 +548,43 @@ class ArrowClusterPlanner:
         All are sums of monomials x_e^q T^k (:func:`_xt_monomial_map`): per m the coefficients,
         then one batched matmul against the powers of T.
         """
-        M, _, N = self._t_pow.shape
+        _, M, N = self._t_pow.shape
         c = np.array([1.0, v0, v1, a0, v_des])
         g = c @ (c @ self._xt_map).reshape(5, -1)  # (3 * 10 * 9,) by x_e power
-        rows = (xp[:, 2::-1] @ g.reshape(3, 90)).reshape(M, 10, 9) @ self._t_pow  # (M, 10, N)
+        rows = (xp[:, 2::-1] @ g.reshape(3, 90)).reshape(M, 10, 9) @ self._t_pow.transpose(1, 0, 2)  # (M, 10, N)
         losses = np.ascontiguousarray(rows[:, :4].transpose(1, 0, 2))
         return losses[:3], losses[3], rows[:, 4:].transpose(0, 2, 1).reshape(M * N, 6)
+
+    def _rate_within_limit(
+        self, q: NDArray[np.floating[Any]], mx: NDArray[np.floating[Any]], mn: NDArray[np.floating[Any]]
+    ) -> bool:
+        """Whether no sample can break the steering-rate limit, from maxima the motion stage has.
+
+        In the rate formula of :meth:`_motion` q, r and 1 + (L kappa)^2 are >= 1, so
+        |delta'| <= L |x'| (|y'''| + 3 |y'| y''^2), and with the largest values over every sample:
+        |x'| <= |speed| (r >= 1), y'^2 = q - 1, |y''| = |kappa| q^(3/2), and |y'''| (``_yd[2]``). Each
+        is widened by the float32 rounding that recovers it; below the limit by :data:`RATE_MARGIN`
+        (far more than the rounding of the formula's 14 operations) the computed rate cannot break
+        it either, so the flags are those the full computation gives.
+        """
+        y3 = self._yd[2]
+        q_max, y3_max, y3_min = float(q.max()), float(y3.max()), float(y3.min())
+        v_max, v_min, k_max, k_min = float(mx[0].max()), float(mn[0].min()), float(mx[2].max()), float(mn[2].min())
+        if not all(map(math.isfinite, (q_max, y3_max, y3_min, v_max, v_min, k_max, k_min))):
+            return False
+        grow = 1.0 + 2.0**-20  # a few float32 roundings
+        y1 = math.sqrt(max(q_max * grow - 1.0, 0.0) * grow)
+        y2 = max(k_max, -k_min) * q_max * math.sqrt(q_max) * grow
+        bound = self.vehicle.wheelbase_m * max(v_max, -v_min) * grow * (max(y3_max, -y3_min) + 3.0 * y1 * y2 * y2)
+        return bound <= self._rate_safe
 
     def _motion(self) -> tuple[NDArray[np.floating[Any]], NDArray[np.floating[Any]]]:
         """Speed, tangential accel, curvature, lateral accel (and steering rate) at the samples; max/min over them.
 
         The formulas of :func:`controller.domain.bicycle.motion_along_path` (and
-        :func:`controller.domain.bicycle.steer_rate_along_path`), in place.
+        :func:`controller.domain.bicycle.steer_rate_along_path`), in place. The steering rate is
+        computed only when some sample may break its limit (:meth:`_rate_within_limit`); else its
+        max and min are 0.
         """
         yp, ypp = self._yd[:2]
         q, r, t = self._q_buf, self._r_buf, self._t_buf
@@ -529,8 +599,16 @@ class ArrowClusterPlanner:
         np.multiply(t, kap, out=alat)
         np.multiply(alat, yp, out=t)
         at += t
-        if self._rate:  # delta' = L x' (y^(3) q - 3 y' y''^2) / q^(5/2) / (1 + (L kappa)^2)
-            rate, w, wb = self._mot[4], self._w_buf, self.vehicle.wheelbase_m
+        mx, mn = self._mot_max, self._mot_min
+        np.maximum.reduce(self._mot[:4], axis=1, out=mx[:4])
+        np.minimum.reduce(self._mot[:4], axis=1, out=mn[:4])
+        if not self._rate:
+            return mx, mn  # (4, M, N)
+        wb = self.vehicle.wheelbase_m
+        if self._rate_within_limit(q, mx, mn):
+            mx[4] = mn[4] = 0.0
+        else:  # delta' = L x' (y^(3) q - 3 y' y''^2) / q^(5/2) / (1 + (L kappa)^2)
+            rate, w = self._mot[4], self._w_buf
             np.multiply(yp, ypp, out=w)
             w *= ypp
             w *= 3.0
@@ -545,9 +623,9 @@ class ArrowClusterPlanner:
             w += 1.0
             rate /= w
             rate *= wb
-        np.maximum.reduce(self._mot, axis=1, out=self._mot_max)
-        np.minimum.reduce(self._mot, axis=1, out=self._mot_min)
-        return self._mot_max, self._mot_min  # (4, M, N)
+            np.maximum.reduce(rate, axis=0, out=mx[4])
+            np.minimum.reduce(rate, axis=0, out=mn[4])
+        return mx, mn  # (5, M, N)
 
     def _traffic(
         self,
@@ -556,30 +634,127 @@ class ArrowClusterPlanner:
         t_e: _F64,
         v_end: _F64,
         v1_of: tuple[float, float, float],
+        alive: NDArray[np.bool_] | None,
     ) -> tuple[NDArray[np.bool_] | None, NDArray[np.floating[Any]] | None]:
-        """Collision flags (M, N) and risk distances d_i (O, M, N) against the predicted obstacles,
-        :data:`OBSTACLE_CHUNK` obstacles a pass (the same numbers as all at once).
+        """Collision flags (M, N) and risk distances d_i (O, M, N, in the request's order) against the
+        predicted obstacles, nearest the AV first, up to :data:`OBSTACLE_CHUNK` obstacles a pass (an
+        obstacle's numbers do not depend on its pass).
 
         ``v_end`` (M, N): each candidate's end speed, ``v1_of`` its coefficients on (x_e/T, 1, T).
+        ``alive`` (M, N), the candidates the kinematic checks pass (changed in place), or None: given,
+        the stage stops after the first pass that leaves none of them free of a collision, and
+        returns the flags so far (each of those candidates flagged, so the reasons are the whole
+        stage's) and no distances.
         """
         if not obstacles:
             return None, None
-        K = self._q_buf.shape[0]
+        K, M, N = self._q_buf.shape
+        sx, tg = self._sx, self.cfg.safety_time_gap_s
         neg_tv = self._neg_tv  # -t_gap v_AV~, once: after this the motion buffer is free for dx
-        np.multiply(self._mot[0], -self._sx * self.cfg.safety_time_gap_s, out=neg_tv[:K])
-        neg_tv[K:] = -self._sx * self.cfg.safety_time_gap_s * v_end
-        parts = [
-            self._traffic_pass(start, obstacles[i : i + OBSTACLE_CHUNK], t_e, v1_of)
-            for i in range(0, len(obstacles), OBSTACLE_CHUNK)
-        ]
-        if len(parts) == 1:
-            return parts[0]
-        return np.logical_or.reduce([hit for hit, _ in parts]), np.concatenate([d for _, d in parts])
+        np.multiply(self._mot[0], -sx * tg, out=neg_tv[:K])
+        neg_tv[K:] = -sx * tg * v_end
+        # the AV's part of every obstacle's rows: x_e + v1 tau after T, with v1 = (x_e/T, 1, T) . v1_of
+        base = self._lhs_base
+        base[:K, :3] = sx * self._lhs[0]
+        tau = self._sx_tau
+        base[K:, 1], base[K:, 3] = v1_of[2] * tau, v1_of[1] * tau
+        if self._free_end:
+            base[K:, 4] = v1_of[0] * tau
+        self._times_of.clear()
+        count = len(obstacles)
+        self._grow_dist(count)
+        dist = self._dist[:count]
+        if count <= OBSTACLE_CHUNK:  # one pass: nothing to order, skip or share
+            one = self._traffic_pass(start, obstacles, self._affine_group(obstacles), False, t_e, dist)
+            return one, None if alive is not None and not np.greater(alive, one, out=alive).any() else dist
+        self._lane_dy.clear()
+        self._lane_lat.clear()
+        order = list(range(count))
+        if alive is not None:  # the nearest are the likeliest to block every candidate
+            x0 = start.x_m
+            order.sort(key=lambda i: abs(obstacles[i].state.x_m - x0))
+        affine = self._affine(obstacles)
+        hit: NDArray[np.bool_] | None = None
+        i = 0
+        while i < count:  # passes of obstacles on the same prediction path
+            j = i + 1
+            while j < count and j - i < OBSTACLE_CHUNK and affine[order[j]] == affine[order[i]]:
+                j += 1
+            part = self._traffic_pass(start, [obstacles[k] for k in order[i:j]], affine[order[i]], True, t_e, dist[i:j])
+            hit = part if hit is None else np.logical_or(hit, part, out=hit)
+            if alive is not None:
+                np.greater(alive, part, out=alive)  # alive and not hit
+                if not alive.any():
+                    return hit, None
+            i = j
+        if alive is not None:
+            dist = dist[np.argsort(order)]  # back to the request's order: the risk sum's order (eq. 11)
+        return hit, dist
+
+    def _affine(self, obstacles: Sequence[Neighbour]) -> list[bool]:
+        """Per obstacle: does the affine constant-velocity path predict it (else :func:`predict`)?
+
+        ``idm_follower`` without the AV's motion is constant velocity unless a vehicle brakes harder
+        than an emergency (controller.domain.prediction); an obstacle takes :func:`predict` when one
+        in its group of :data:`OBSTACLE_CHUNK` in the request's order does (the grouping the stage's
+        numbers were first fixed with; both paths predict the same motion up to rounding).
+        """
+        out: list[bool] = []
+        for i in range(0, len(obstacles), OBSTACLE_CHUNK):
+            group = obstacles[i : i + OBSTACLE_CHUNK]
+            out += [self._affine_group(group)] * len(group)
+        return out
+
+    def _affine_group(self, group: Sequence[Neighbour]) -> bool:
+        cfg = self.cfg
+        if cfg.prediction == "idm_follower":
+            return all(o.state.accel_mps2 >= -cfg.follower.emergency_decel_mps2 for o in group)
+        return cfg.prediction == "constant_velocity"
+
+    def _times(self, t_e: _F64, dtype: DTypeLike) -> NDArray[np.floating[Any]]:
+        """The prediction times t_k = T s_k, then T + tau_p (M, N each), once per plan and dtype."""
+        key = np.dtype(dtype).name
+        times = self._times_of.get(key)
+        if times is None:
+            K = self._q_buf.shape[0]
+            times = self._pred_t if key == "float64" else self._pred_t32
+            np.multiply(self.grid.s[:, None, None], t_e, out=times[:K])
+            np.add(t_e, self.grid.post_tau_s[:, None, None], out=times[K:])
+            self._times_of[key] = times
+        return times
+
+    def _lane(self, y0: float, w2: float, par_s: NDArray[np.floating[Any]]) -> tuple[int, int]:
+        """Slots of dy~^2 = (y~ - y~0)^2 and of the lateral overlap dy~^2 < w~^2 of an obstacle on a fixed
+        y (:attr:`_lane_dy2`, :attr:`_lane_overlap`), computed once per plan for all obstacles on it.
+        ``y0``, ``w2``: the obstacle's y~0 and w~^2 (the keys); ``par_s`` its row of the pass's parameters
+        in the sample dtype (the values)."""
+        key = y0
+        slot = self._lane_dy.get(key)
+        if slot is None:
+            slot = self._lane_dy[key] = len(self._lane_dy)
+            self._grow_lanes(slot + 1)
+            dy2 = self._lane_dy2[slot]
+            np.subtract(self._ys, par_s[2], out=dy2)
+            np.multiply(dy2, dy2, out=dy2)
+        key2 = (key, w2)
+        lat = self._lane_lat.get(key2)
+        if lat is None:
+            lat = self._lane_lat[key2] = len(self._lane_lat)
+            self._grow_lanes(lat + 1)
+            np.less(self._lane_dy2[slot], par_s[5], out=self._lane_overlap[lat])
+        return slot, lat
 
     def _traffic_pass(
-        self, start: VehicleState, obstacles: Sequence[Neighbour], t_e: _F64, v1_of: tuple[float, float, float]
-    ) -> tuple[NDArray[np.bool_], NDArray[np.floating[Any]]]:
-        """:meth:`_traffic` for a few obstacles (``_neg_tv`` set)."""
+        self,
+        start: VehicleState,
+        obstacles: Sequence[Neighbour],
+        affine: bool,
+        lanes: bool,  # more than one pass: dy~^2 and the overlap once per lane (a fleet's AV sees many on two)
+        t_e: _F64,
+        out: NDArray[np.floating[Any]],
+    ) -> NDArray[np.bool_]:
+        """:meth:`_traffic` for a few obstacles (``_neg_tv`` and ``_lhs_base`` set): their collision
+        flags (M, N); their risk distances into ``out`` (n_obs, M, N)."""
         n_obs = len(obstacles)
         K, M, N = self._q_buf.shape
         kx, cfg, veh, dt = self._kx, self.cfg, self.vehicle, self._dt
@@ -608,71 +783,70 @@ class ArrowClusterPlanner:
             )
         par = np.array(rows)  # (n_obs, 7): vx, rear~ - x~0, y~0, vy~, hi, w~^2, rear~
         par_s = par.astype(dt)[:, :, None, None, None]  # each column as (n_obs, 1, 1, 1) in the sample dtype
-        w2 = par_s[:, 5]
-        base = self._lhs_base
-        base[:K, :3] = sx * self._lhs[0]
-        # the AV after T: x_e + v1 tau with v1 = (x_e/T, 1, T) . v1_of
-        tau = sx * self.grid.post_tau_s
-        base[K:, 1], base[K:, 3] = v1_of[2] * tau, v1_of[1] * tau
-        if self._free_end:
-            base[K:, 4] = v1_of[0] * tau
         lhs = self._obs_lhs[:n_obs]
-        # idm_follower without the AV's motion is constant velocity unless a vehicle brakes harder
-        # than an emergency (controller.domain.prediction): then the affine path is exact too
-        const_v = cfg.prediction == "constant_velocity" or (
-            cfg.prediction == "idm_follower"
-            and all(o.state.accel_mps2 >= -cfg.follower.emergency_decel_mps2 for o in obstacles)
-        )
-        times = self._pred_t if not const_v else self._pred_t32 if lateral else None
-        if times is not None:  # the prediction times t_k = T s_k, then T + tau_p
-            np.multiply(self.grid.s[:, None, None], t_e, out=times[:K])
-            np.add(t_e, self.grid.post_tau_s[:, None, None], out=times[K:])
-        y_obs: NDArray[np.floating[Any]] | None
-        if const_v:  # affine in t: dxr = lhs . (x_e, T, T^2, 1) with the obstacle's motion in lhs
+        lhs[:] = self._lhs_base
+        y_obs: NDArray[np.floating[Any]] | None = None
+        if affine:  # affine in t: dxr = lhs . (x_e, T, T^2, 1) with the obstacle's motion in lhs
             vx = par[:, 0, None]
-            lhs[:] = base
             lhs[:, :, 1] += vx * self._t_over_T
             lhs[:, :, 3] += par[:, 1, None] + vx * self._tau_col
-            y_obs = None if lateral else par_s[:, 2]  # lateral motion: dy below, in place
             hi, x_obs = par_s[:, 4], None
+            if not lateral:
+                y_obs = par_s[:, 2]
         else:
-            pred = predict(obstacles, self._pred_t, model=cfg.prediction)
-            lhs[:] = base
+            pred = predict(obstacles, self._times(t_e, np.float64), model=cfg.prediction)
             lhs[:, :, 3] += par[:, 6, None]
             x_obs, y_obs = sx * (pred.x_m - start.x_m), sy * pred.y_m
             hi = (sx * (front + tg * pred.speed_mps) + par[:, 6, None, None, None]).astype(dt)
 
-        neg_tv = self._neg_tv
-        dxr, dy = self._dx[:n_obs], self._dy[:n_obs]
-        b1, b2 = self._b1[:n_obs], self._b2[:n_obs]
+        dxr, b1, b2 = self._dx[:n_obs], self._b1[:n_obs], self._b2[:n_obs]
         np.matmul(lhs, self._rhs_o.reshape(-1, M * N), out=dxr.reshape(n_obs, kx, M * N))
         if x_obs is not None:
             dxr -= x_obs.astype(dt)
-        if y_obs is None:  # dy~ = y~ - y~0 - vy~ t
-            assert times is not None
-            np.multiply(par_s[:, 3], times, out=dy)
-            np.subtract(self._ys, dy, out=dy)
-            dy -= par_s[:, 2]
+        np.less(dxr, hi, out=b1)
+        np.greater(dxr, self._neg_tv, out=b2)
+        b1 &= b2
+        dy_all: NDArray[np.floating[Any]] | None  # every obstacle's dy~^2 at once (n_obs or 1, kx, M, N)
+        if lanes and affine and not lateral:  # on fixed lanes: dy~^2 and the overlap once per lane and plan
+            slots = [self._lane(row[2], row[5], par_s[i]) for i, row in enumerate(rows)]
+            dy_each = [self._lane_dy2[s] for s, _ in slots]
+            if len(set(slots)) == 1:
+                b1 &= self._lane_overlap[slots[0][1]]
+                dy_all = dy_each[0][None]
+            else:
+                for i, (_, lat) in enumerate(slots):
+                    b1[i] &= self._lane_overlap[lat]
+                dy_all = None
         else:
-            np.subtract(self._ys, y_obs.astype(dt, copy=False), out=dy)
-        np.multiply(dy, dy, out=dy)  # dy~^2 from here on
-        np.less(dy, w2, out=b1)
-        np.less(dxr, hi, out=b2)
-        b1 &= b2
-        np.greater(dxr, neg_tv, out=b2)
-        b1 &= b2
-        hit = np.logical_or.reduce(b1.reshape(n_obs * kx, M * N), axis=0).reshape(M, N)
+            dy = dy_all = self._dy[:n_obs]
+            dy_each = list(dy)
+            if y_obs is None:  # dy~ = y~ - y~0 - vy~ t
+                np.multiply(par_s[:, 3], self._times(t_e, dt), out=dy)
+                np.subtract(self._ys, dy, out=dy)
+                dy -= par_s[:, 2]
+            else:
+                np.subtract(self._ys, y_obs.astype(dt, copy=False), out=dy)
+            np.multiply(dy, dy, out=dy)  # dy~^2 from here on
+            np.less(dy, par_s[:, 5], out=b2)
+            b1 &= b2
+        hit: NDArray[np.bool_] = np.logical_or.reduce(b1.reshape(n_obs * kx, M * N), axis=0).reshape(M, N)
         # risk distance over the K samples only (the post rows serve the gap test), in place
-        dx, dyk = dxr[:, :K], dy[:, :K]
+        dx = dxr[:, :K]
         dx -= par_s[:, 6]
         if self._use_x:
             np.multiply(dx, dx, out=dx)
-            if self._use_y:
-                dx += dyk
-            return hit, np.minimum.reduce(dx, axis=1)  # (M, N), (n_obs, M, N)
-        if self._use_y:
-            return hit, np.minimum.reduce(dyk, axis=1)
-        return hit, np.zeros((n_obs, M, N), dtype=dt)  # p1 = p2 = 0: no distance information, d = 0
+            if self._use_y and dy_all is not None:
+                dx += dy_all[:, :K]
+            elif self._use_y:
+                for i, d in enumerate(dy_each):
+                    dx[i] += d[:K]
+            np.minimum.reduce(dx, axis=1, out=out)
+        elif self._use_y:
+            for i, d in enumerate(dy_each):
+                np.minimum.reduce(d[:K], axis=0, out=out[i])
+        else:
+            out[...] = 0.0  # p1 = p2 = 0: no distance information, d = 0
+        return hit
 
     def _result(
         self,
@@ -683,20 +857,17 @@ class ArrowClusterPlanner:
         v_end: _F64,
         a_coef: _F64,
         b_coef: _F64,
-        i_yx: _F64,
+        yx: _F64,
         i_xt: _F64,
-        u_yx: _F64,
         u_xt: _F64,
         u_risk: _F64,
         reason: NDArray[np.int8],
     ) -> Plan:
         cfg = self.cfg
         M, N = self.grid.shape
-        u_total = (cfg.w_yx * u_yx[:, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
+        u_total = (cfg.w_yx * yx[1, :, None] + cfg.w_xt * u_xt + cfg.w_risk * u_risk).ravel()
         feasible = reason == 0
-        grid_m = np.empty((5, M, N))  # the y-x side depends on m only
-        grid_m[0], grid_m[1], grid_m[2:] = x_e[:, None], u_yx[:, None], i_yx[:, :, None]
-        by_m = grid_m.reshape(5, -1)
+        by_m = np.repeat(yx, N, axis=1)  # the y-x side depends on m only
         table = CandidateTable(
             m=self._m_idx,
             n=self._n_idx,
