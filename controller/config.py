@@ -162,6 +162,9 @@ class PlannerConfig:
     slow_d_max_m: float = _f(45.0, 1.0, 1000.0)
     slow_t_max_s: float = _f(6.0, 0.1, 60.0)  # ... and longest duration (same T_min, M, N)
     slow_v_end_band_mps: float = _f(5.0, 0.0, 100.0)  # a stopped AV may plan to reach 5 m/s
+    # where an end speed is undrivable the short cluster is asked for half of it, down to this creep
+    # (halving the speed of a path quarters its lateral acceleration and halves its steering rate)
+    slow_creep_mps: float = _f(0.5, 0.01, 100.0)
     risk_samples: int = _f(50, 2, 1000)
     replan_period_s: float = _f(0.1, 0.0, 100.0)
     # weights: the nominal lane change (3.5 m in 4.5 s, 22 -> 24 m/s, V_des 26.4 m/s) is the stationary

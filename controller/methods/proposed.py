@@ -65,6 +65,62 @@ ACCEL_AVERAGE_S = 0.5  # neighbours' accelerations are averaged over this (Kraus
 # is ~3/4 of a waiting AV's cost, and from a standstill the gap it waits for is seconds away)
 WAIT_RETRY_S = 0.5
 STANDING_MPS = 0.1  # standing below this (the summaries' "stopped"; the STOP phase)
+GAP_RULE_TOL_M = 0.01  # the pre-check of a broken gap rule keeps this far inside it (float32 in the planner)
+
+
+def drivable(plan: Plan) -> bool:
+    """Whether some candidate of ``plan`` passes every kinematic check (its reason is "ok" or
+    "collision": the traffic stage's flag comes after the kinematic ones)."""
+    return plan.reasons.get("ok", 0) + plan.reasons.get("collision", 0) > 0
+
+
+def creep_speeds(top_mps: float, floor_mps: float) -> tuple[float, ...]:
+    """The short cluster's end speeds below ``top_mps`` (``planner.slow_creep_mps``): each half the
+    one before, down to ``floor_mps``. Halving the speed along a path of the same shape quarters its
+    lateral acceleration (v^2 kappa) and halves its steering rate (v dkappa/ds), the limits that make
+    a fast end speed undrivable close to the ramp end; the steering angle's limit does not depend
+    on speed, so a slower creep than the floor gains little (docs/paper-mapping.md)."""
+    speeds: list[float] = []
+    v = 0.5 * top_mps
+    while v >= floor_mps:
+        speeds.append(v)
+        v *= 0.5
+    return tuple(speeds)
+
+
+class KinematicVerdicts:
+    """The planner's verdicts "no candidate can be driven", kept for the AV's current state.
+
+    The kinematic checks see the request's start state, target, limits and end speed but no
+    obstacle (with ``score_undrivable=False`` the traffic stage is skipped when they fail), so a
+    request that failed them fails them again, whatever the traffic, until the state changes: an
+    exact pre-check. It saves the repeats within a step (the second obstacle set) and, for an AV
+    standing in the ramp lane (whose state stays the same), every retry's undrivable requests
+    (the paper's cluster, the short cluster's faster end speeds)."""
+
+    def __init__(self) -> None:
+        self._state: VehicleState | None = None
+        self._undrivable: dict[tuple[int, float, float, float | None, float | None, float], Plan] = {}
+
+    def plan(self, planner: ArrowClusterPlanner, request: PlanRequest) -> Plan:
+        if request.start != self._state:
+            self._state = request.start
+            self._undrivable.clear()
+        key = (
+            id(planner),
+            request.y_target_m,
+            request.x_limit_m,
+            request.v_end_mps,
+            request.clear_y_m,
+            request.desired_speed_mps,
+        )
+        known = self._undrivable.get(key)
+        if known is not None:
+            return known
+        plan = planner.plan(request, score_undrivable=False)
+        if not drivable(plan):
+            self._undrivable[key] = plan
+        return plan
 
 
 class ProposedMethod(Method):
@@ -105,6 +161,8 @@ class ProposedMethod(Method):
         self._steps_since_check = 0
         self._replan_every = max(1, round(sc.planner.replan_period_s / self.dt))
         self._failed_search: tuple[float, frozenset[str]] | None = None  # when, and who was in range
+        self._kinematics = KinematicVerdicts()
+        self._holding = False  # braking on the committed path for a follower (_commit_step)
 
     def start(self, av: VehicleState) -> None:
         self.state = av
@@ -152,7 +210,7 @@ class ProposedMethod(Method):
                 self._steps_since_check = 0
                 self._check_plan(snap, off_plan=off)
         elif self.phase == Phase.COMMIT and self._try_plan(snap, self.road.main_lane_y_m):
-            self.phase = Phase.LANE_CHANGE
+            self.phase, self._holding = Phase.LANE_CHANGE, False
             self.log(t, "plan", self._plan_detail())
 
         if self.phase in (Phase.LANE_CHANGE, Phase.ABORT) and self.plan is not None:
@@ -307,6 +365,8 @@ class ProposedMethod(Method):
                     plan = self._admissible(plan, followers)
                 if plan.ok:
                     return plan
+                if not drivable(plan):  # fewer obstacles change no kinematic verdict
+                    break
         assert plan is not None  # at least one planner and one obstacle set
         return plan
 
@@ -328,8 +388,13 @@ class ProposedMethod(Method):
         # eq. 7's v_comfort: the speed of the gap the AV merges into; when no candidate reaches
         # it within the limits, that speed within the band around the AV's own
         banded = min(max(v_slot, v - p.v_end_band_mps), v + p.v_end_band_mps)
+        # the short cluster creeps where faster end speeds cannot be driven (near the ramp end)
+        creep = creep_speeds(banded, self.sc.planner.slow_creep_mps) if planner is self.slow_planner else ()
         plan: Plan | None = None
-        for v_end in dict.fromkeys((v_slot, banded)):
+        for v_end in (*dict.fromkeys((v_slot, banded)), *creep):
+            # a creep is asked only while the faster end speeds are undrivable
+            if plan is not None and (plan.ok or (v_end < banded and drivable(plan))):
+                break
             request = PlanRequest(
                 self.state,
                 y_target_m=y_target_m,
@@ -341,13 +406,13 @@ class ProposedMethod(Method):
                 clear_y_m=clear if side > 0 else None,
             )
             # only a plan that succeeds is kept (the first one for Figs 2-3)
-            plan = planner.plan(request, score_undrivable=False)
-            if plan.ok:
-                break
+            plan = self._kinematics.plan(planner, request)
         assert plan is not None  # the loop runs at least once
         return plan
 
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
+        if self._gap_rule_broken_now(snap):
+            return False
         # the clear rule holds the front bumper's corner line; the turned body's front corner
         # runs up to half a width ahead of the bumper, so the line is crossed that much earlier
         plan = self._plan(snap, y_target_m, self.road.ramp_length_m - 0.5 * self.sc.vehicle.width_m)
@@ -358,6 +423,31 @@ class ProposedMethod(Method):
         if self.first_plan is None:
             self.first_plan = plan
         return True
+
+    def _gap_rule_broken_now(self, snap: Snapshot) -> bool:
+        """Whether the planner's gap rule is already broken at the plan's start with an obstacle of
+        every obstacle set of :meth:`_plan` (all but the main-lane followers): then every candidate
+        of every cluster fails it at its first sample (t = 0, where each starts from the AV's state
+        and each obstacle's prediction from its own), so no plan can succeed and none is sought.
+        It is an exact pre-check, tested against the planner: a queued AV stands closer than the
+        rule's gap behind the vehicle it queues behind (IDM's s0 is approached from either side).
+
+        The rule (:mod:`controller.planning.arrow_cluster`, front bumpers, dx = x_AV - x_o): broken
+        where the bodies overlap laterally (|dy| < half the widths + ``planner.lateral_margin_m``) and
+        -(L_o + gap + t_g v_AV) < dx < L_AV + gap + t_g v_o; taken here without the speed terms and
+        ``GAP_RULE_TOL_M`` inside, a smaller region, so rounding in the planner cannot matter."""
+        st = self.state
+        assert st is not None, "start() first"
+        p, veh, tol = self.sc.planner, self.sc.vehicle, GAP_RULE_TOL_M
+        followers = self._main_followers(snap)
+        for o in snap.neighbours:
+            if o in followers:
+                continue
+            lateral = abs(st.y_m - o.state.y_m) < 0.5 * (veh.width_m + o.width_m) + p.lateral_margin_m - tol
+            dx = st.x_m - o.state.x_m
+            if lateral and -(o.length_m + p.safety_gap_m) + tol < dx < veh.length_m + p.safety_gap_m - tol:
+                return True
+        return False
 
     def _check_plan(self, snap: Snapshot, *, off_plan: str = "") -> None:
         """Keep the plan while its remainder is safe and the AV on it; otherwise replan or abort."""
@@ -375,6 +465,12 @@ class ProposedMethod(Method):
             self.log(
                 t, "commit", f"{off_plan}no safe plan, body in the main lane: keep the path, brake for what is ahead"
             )
+            return
+        if not back.ok and self._keeping_strands():
+            # lane keeping would stand the AV for good (and every vehicle queued behind it); the
+            # committed path still holds its lane for a follower it would cut in front of
+            self.phase = Phase.COMMIT
+            self.log(t, "commit", f"{off_plan}no safe plan, lane keeping would stop where no merge fits: keep the path")
             return
         self.phase = Phase.ABORT
         self.plan = back if back.ok else None
@@ -496,6 +592,34 @@ class ProposedMethod(Method):
         v = self.state.speed_mps
         x_back = self.road.ramp_length_m - idm.ramp_end_stop_margin_m - v * v / (2.0 * idm.ramp_end_decel_mps2)
         return self._plan(snap, self.road.ramp_lane_y_m, x_back)
+
+    def _keeping_strands(self) -> bool:
+        """Whether lane keeping from here would stop the AV where no merge from a stop can be driven.
+
+        Lane keeping stops at the ramp-end stop point (``idm.ramp_end_stop_margin_m`` before the
+        ramp end), or, past what braking allows, as early as the vehicle's braking limit allows;
+        from there the short cluster's slowest end speed (:func:`creep_speeds`) must still have a
+        drivable candidate (the planner's kinematic checks, no traffic)."""
+        st, road, veh = self.state, self.road, self.sc.vehicle
+        assert st is not None, "start() first"
+        v = max(st.speed_mps * math.cos(st.heading_rad), 0.0)
+        x_stop = st.x_m + v * v / (2.0 * veh.max_decel_mps2)
+        if x_stop <= road.ramp_length_m - self.sc.idm.ramp_end_stop_margin_m:
+            return False
+        p = self.sc.planner
+        slowest = (p.slow_v_end_band_mps, *creep_speeds(p.slow_v_end_band_mps, p.slow_creep_mps))[-1]
+        half_width = 0.5 * veh.width_m
+        side = 1.0 if road.main_lane_y_m >= st.y_m else -1.0
+        request = PlanRequest(  # as _try_plan's and _plan_with's
+            VehicleState(x_m=x_stop, y_m=st.y_m, heading_rad=0.0, speed_mps=0.0),
+            y_target_m=road.main_lane_y_m,
+            x_limit_m=road.ramp_length_m - half_width,
+            obstacles=[],
+            desired_speed_mps=self.sc.av.desired_speed_mps,
+            v_end_mps=slowest,
+            clear_y_m=road.lane_line_y_m + side * half_width if side > 0 else None,
+        )
+        return not drivable(self.slow_planner.plan(request, score_undrivable=False))
 
     def _check_back(self, snap: Snapshot) -> None:
         """The way back is checked like a plan: when it became unsafe, a new one or lane keeping."""
@@ -622,15 +746,22 @@ class ProposedMethod(Method):
         assert self.state is not None and self.plan is not None, "commit follows a lane-change plan"
         tr = self.plan.trajectory
         assert tr is not None  # stored plans are ok, so they have one
-        if self._can_stop_on_the_ramp() and self._commit_cuts_in(snap, tr):
+        hold = self._can_stop_on_the_ramp() and self._commit_cuts_in(snap, tr)
+        if hold and not self._keeping_strands():
             self.phase, self.plan = Phase.ABORT, None
             self.log(snap.t_rel_s, "abort", "committed path would cut in front of a follower: lane keeping")
             return self._keep_lane_step(snap)
-        x, v_x = self._brake_along(self._band_leader(snap, to_y_m=self.road.main_lane_y_m))
+        if hold != self._holding:
+            # lane keeping would stand the AV where no merge fits: it brakes on the committed path
+            # instead, from where the same path (its curvature independent of speed) drives on later
+            self._holding = hold
+            self.log(snap.t_rel_s, "hold" if hold else "resume", "on the committed path, for a follower")
+        stop = -self.sc.vehicle.max_decel_mps2 if hold else math.inf
+        x, v_x = self._brake_along(self._band_leader(snap, to_y_m=self.road.main_lane_y_m), accel_mps2=stop)
         xr = min(x - tr.x0_m, tr.x_end_m)
         y, slope = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1))
         if x - tr.x0_m >= tr.x_end_m:
-            self.phase, slope = Phase.MAIN, 0.0
+            self.phase, slope, self._holding = Phase.MAIN, 0.0, False
             self.unsat.reset()
             self.log(snap.t_rel_s + self.dt, "merge", f"x={x:.2f} (committed)")
         # the IDM step braked the x component; the path speed, whose heading changes within the
