@@ -354,9 +354,10 @@ class ProposedMethod(Method):
         )
         to_main = y_target_m > self.state.y_m
         followers = self._main_followers(snap) if to_main else []
-        sets = [list(snap.neighbours)]
+        obstacles = self._merge_obstacles(snap) if to_main else list(snap.neighbours)
+        sets = [obstacles]
         if followers and self.sc.planner.prediction == "idm_follower":
-            sets.append([n for n in snap.neighbours if n not in followers])
+            sets.append([n for n in obstacles if n not in followers])
         plan: Plan | None = None
         for planner in (self.planner, self.slow_planner) if slow else (self.planner,):
             for obstacles in sets:
@@ -424,9 +425,18 @@ class ProposedMethod(Method):
             self.first_plan = plan
         return True
 
+    def _merge_obstacles(self, snap: Snapshot) -> list[Neighbour]:
+        """The obstacles of a plan toward the main lane: every neighbour but a vehicle standing
+        behind the AV in the lane it leaves. The gap rule guards against a vehicle closing in (its
+        time gap is the follower's speed); one that stands cannot close in on an AV that only moves
+        forward, and the rule would only report the gap its queue left at the start (IDM's s0 is
+        approached from either side), which no plan can change: a queued AV 1.96 m behind the head
+        of a queue made every plan of the head fail for minutes (docs/traffic.md)."""
+        return [n for n in snap.neighbours if not (self._origin_follower(n) and n.state.speed_mps < STANDING_MPS)]
+
     def _gap_rule_broken_now(self, snap: Snapshot) -> bool:
         """Whether the planner's gap rule is already broken at the plan's start with an obstacle of
-        every obstacle set of :meth:`_plan` (all but the main-lane followers): then every candidate
+        every obstacle set of a merge (:meth:`_merge_obstacles` but the main-lane followers): then every candidate
         of every cluster fails it at its first sample (t = 0, where each starts from the AV's state
         and each obstacle's prediction from its own), so no plan can succeed and none is sought.
         It is an exact pre-check, tested against the planner: a queued AV stands closer than the
@@ -440,7 +450,7 @@ class ProposedMethod(Method):
         assert st is not None, "start() first"
         p, veh, tol = self.sc.planner, self.sc.vehicle, GAP_RULE_TOL_M
         followers = self._main_followers(snap)
-        for o in snap.neighbours:
+        for o in self._merge_obstacles(snap):
             if o in followers:
                 continue
             lateral = abs(st.y_m - o.state.y_m) < 0.5 * (veh.width_m + o.width_m) + p.lateral_margin_m - tol

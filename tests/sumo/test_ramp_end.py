@@ -1,0 +1,78 @@
+"""No ramp-end stall, in real SUMO: the combined stress scenario's runs in which the proposed AV
+used to stand for good where no merge from a stop can be driven (170-172.4 m of the 180 m ramp,
+after an abort with no way back) now merge: it creeps out from where it stands, or, where lane
+keeping would have stopped it too late, it keeps its committed path and waits on it.
+Every place the AV stands in the ramp lane has a drivable merge (the planner's own checks)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from controller.config import load_scenario
+from controller.domain.state import Lane, Neighbour, Snapshot, VehicleState
+from controller.methods.proposed import ProposedMethod
+from controller.run.loop import run_to_dir
+from controller.run.spec import RunSpec
+from controller.sumo.road import road_for
+
+# (distance, seed): on 7f9ac7a each stood until the run's 40 s timeout at the x given
+STALLED = {(-10.0, 1): 172.13, (0.0, 2): 170.16, (10.0, 2): 172.35}
+
+
+@pytest.fixture(scope="module")
+def combined(root: Path):
+    return load_scenario(root / "scenarios" / "stress" / "combined.toml")
+
+
+@pytest.fixture(scope="module")
+def runs(combined, tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[float, int], Path]:
+    base = tmp_path_factory.mktemp("ramp_end")
+    out = {}
+    for distance, seed in STALLED:
+        d = base / f"d{distance:+.0f}_s{seed}"
+        run_to_dir(combined, RunSpec(distance_m=distance, seed=seed, method="proposed"), d)
+        out[distance, seed] = d
+    return out
+
+
+def _has_merge_from(method: ProposedMethod, road, row: pd.Series) -> bool:
+    av = VehicleState(x_m=row.av_x_m, y_m=row.av_y_m, heading_rad=row.av_heading_rad, speed_mps=0.0)
+    method.state = av
+    snap = Snapshot(0.0, 0.0, av, Lane.RAMP, 4.5, 2.0, fv=None, rv=None, neighbours=tuple[Neighbour, ...]())
+    return method._plan(snap, road.main_lane_y_m, road.ramp_length_m - 0.5 * method.sc.vehicle.width_m).ok
+
+
+@pytest.mark.parametrize("key", list(STALLED))
+def test_the_av_that_stood_for_good_merges(runs, key):
+    s = json.loads((runs[key] / "summary.json").read_text())
+    assert s["merged"] and s["end_reason"] == "road_end"
+    assert s["collisions"] == 0 and s["av_caused_collisions"] == 0
+
+
+def test_where_the_av_stands_a_merge_can_be_driven(runs, combined):
+    road = road_for(combined)
+    method = ProposedMethod(combined, road)
+    stood_past_fast_merges = 0
+    for d in runs.values():
+        steps = pd.read_parquet(d / "steps.parquet")
+        standing = steps[(steps.av_speed_mps < 0.1) & (steps.av_y_m < road.lane_line_y_m)]
+        for _, row in standing.drop_duplicates(["av_x_m", "av_y_m"]).iterrows():
+            assert _has_merge_from(method, road, row), (d.name, row.t_rel_s, row.av_x_m)
+        # past 167 m no end speed of 5 m/s can be driven from a stop (docs/traffic.md)
+        stood_past_fast_merges += bool((standing.av_x_m > 167.0).any())
+    assert stood_past_fast_merges >= 2  # the two runs that creep out
+
+
+def test_a_committed_av_that_lane_keeping_would_strand_waits_on_its_path(runs):
+    events = pd.read_parquet(runs[10.0, 2] / "events.parquet")
+    kinds = events.kind.tolist()
+    # committed (body over the line), then a follower it would cut in front of: lane keeping would
+    # stop it at 178.6 m, across the line, with no merge left; it brakes on its path instead
+    assert "commit" in kinds and "hold" in kinds
+    assert "abort" not in kinds[kinds.index("commit") :]
+    steps = pd.read_parquet(runs[10.0, 2] / "steps.parquet")
+    assert not (steps.av_speed_mps < 0.1).any()  # it slowed on its path, never stood
