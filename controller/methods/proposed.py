@@ -163,6 +163,7 @@ class ProposedMethod(Method):
         self._failed_search: tuple[float, frozenset[str]] | None = None  # when, and who was in range
         self._kinematics = KinematicVerdicts()
         self._holding = False  # braking on the committed path for a follower (_commit_step)
+        self._stop_verdicts = KinematicVerdicts()  # _keeping_strands's, from the stop it would reach
 
     def start(self, av: VehicleState) -> None:
         self.state = av
@@ -209,9 +210,13 @@ class ProposedMethod(Method):
             if off or self._steps_since_check >= self._replan_every:
                 self._steps_since_check = 0
                 self._check_plan(snap, off_plan=off)
-        elif self.phase == Phase.COMMIT and self._try_plan(snap, self.road.main_lane_y_m):
-            self.phase, self._holding = Phase.LANE_CHANGE, False
-            self.log(t, "plan", self._plan_detail())
+        elif self.phase == Phase.COMMIT:
+            due = self._search_due(snap)  # every step, but holding on the path: as a standing AV
+            if due and self._try_plan(snap, self.road.main_lane_y_m):
+                self.phase, self._holding, self._failed_search = Phase.LANE_CHANGE, False, None
+                self.log(t, "plan", self._plan_detail())
+            elif due and self._standing():
+                self._failed_search = (t, frozenset(n.vid for n in snap.neighbours))
 
         if self.phase in (Phase.LANE_CHANGE, Phase.ABORT) and self.plan is not None:
             t_next = t + self.dt - self.plan_t0_s
@@ -250,9 +255,11 @@ class ProposedMethod(Method):
         return Command(nxt.x_m, nxt.y_m, nxt.heading_rad, nxt.speed_mps, nxt.accel_mps2, phase, nxt.steer_rad, now)
 
     def _standing(self) -> bool:
-        """Standing in the ramp lane with no plan to follow (waiting, or lane keeping after an abort)."""
+        """Standing in the ramp lane with no plan to follow (waiting, lane keeping after an abort, or
+        holding on the committed path for a follower)."""
         assert self.state is not None, "start() first"
         no_plan = self.phase == Phase.RAMP or (self.phase == Phase.ABORT and self.plan is None)
+        no_plan = no_plan or (self.phase == Phase.COMMIT and self._holding)
         return no_plan and self.state.speed_mps < STANDING_MPS
 
     def _search_due(self, snap: Snapshot) -> bool:
@@ -629,7 +636,7 @@ class ProposedMethod(Method):
             v_end_mps=slowest,
             clear_y_m=road.lane_line_y_m + side * half_width if side > 0 else None,
         )
-        return not drivable(self.slow_planner.plan(request, score_undrivable=False))
+        return not drivable(self._stop_verdicts.plan(self.slow_planner, request))  # holding: the same stop
 
     def _check_back(self, snap: Snapshot) -> None:
         """The way back is checked like a plan: when it became unsafe, a new one or lane keeping."""

@@ -13,13 +13,7 @@ import pytest
 
 from controller.config import Scenario
 from controller.domain.state import Lane, Neighbour, Phase, Snapshot, VehicleState
-from controller.methods.proposed import (
-    GAP_RULE_TOL_M,
-    KinematicVerdicts,
-    ProposedMethod,
-    creep_speeds,
-    drivable,
-)
+from controller.methods.proposed import GAP_RULE_TOL_M, KinematicVerdicts, ProposedMethod, creep_speeds, drivable
 from controller.planning.plan import PlanRequest
 
 DT = 0.1
@@ -165,10 +159,7 @@ def _lane_keeping_stop(road, x_m: float, speed_mps: float, y_m: float) -> float:
     raise AssertionError("lane keeping did not stop")
 
 
-@pytest.mark.parametrize(
-    ("x_m", "speed_mps"),
-    [(120.0, 15.0), (150.0, 9.0), (160.0, 8.0), (166.1, 1.3), (169.1, 3.6)],
-)
+@pytest.mark.parametrize(("x_m", "speed_mps"), [(120.0, 15.0), (150.0, 9.0), (160.0, 8.0), (166.1, 1.3), (169.1, 3.6)])
 def test_lane_keeping_stops_at_the_stop_point_or_as_early_as_braking_allows(paper_road, x_m, speed_mps):
     sc = Scenario()
     stop_point = paper_road.ramp_length_m - sc.idm.ramp_end_stop_margin_m
