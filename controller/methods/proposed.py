@@ -483,7 +483,7 @@ class ProposedMethod(Method):
                 t, "commit", f"{off_plan}no safe plan, body in the main lane: keep the path, brake for what is ahead"
             )
             return
-        if not back.ok and self._keeping_strands():
+        if not back.ok and self._keeping_strands(creeping_only=True):
             # lane keeping would stand the AV for good (and every vehicle queued behind it); the
             # committed path still holds its lane for a follower it would cut in front of
             self.phase = Phase.COMMIT
@@ -610,7 +610,7 @@ class ProposedMethod(Method):
         x_back = self.road.ramp_length_m - idm.ramp_end_stop_margin_m - v * v / (2.0 * idm.ramp_end_decel_mps2)
         return self._plan(snap, self.road.ramp_lane_y_m, x_back)
 
-    def _keeping_strands(self) -> bool:
+    def _keeping_strands(self, *, creeping_only: bool = False) -> bool:
         """Whether lane keeping from here would stop the AV where no merge from a stop can be driven.
 
         Lane keeping stops at the ramp-end stop point (``idm.ramp_end_stop_margin_m`` before the
@@ -622,6 +622,12 @@ class ProposedMethod(Method):
         v = max(st.speed_mps * math.cos(st.heading_rad), 0.0)
         x_stop = st.x_m + v * v / (2.0 * veh.max_decel_mps2)
         if x_stop <= road.ramp_length_m - self.sc.idm.ramp_end_stop_margin_m:
+            return False
+        # an abort from within the ramp lane is turned into a commit only for a creeping AV: it stops
+        # within a few metres, so its committed path takes it little toward the main lane; a faster
+        # one keeps searching while lane keeping slows it (committed at 22 m/s and braking on a path
+        # into the main lane, an AV cut in front of a vehicle there: flow_x2)
+        if creeping_only and v > self.sc.planner.slow_v_end_band_mps:
             return False
         p = self.sc.planner
         slowest = (p.slow_v_end_band_mps, *creep_speeds(p.slow_v_end_band_mps, p.slow_creep_mps))[-1]

@@ -177,10 +177,13 @@ def test_an_abort_strands_only_where_no_merge_from_a_stop_fits(paper_road):
         (169.1, 3.6, y + 0.2, False),  # stops at ~170.2 m, from where the creep merges
         (162.0, 12.0, y, True),  # stops at 174 m, too late for any merge from a stop
         (171.0, 6.0, y, True),
+        (173.0, 1.2, y + 0.5, True),  # a creep out of a stop past the last point it fits from
     ]
     for x_m, v, y_m, strands in cases:
         m.state = VehicleState(x_m=x_m, y_m=y_m, heading_rad=0.0, speed_mps=v)
         assert m._keeping_strands() == strands, (x_m, v)
+        # an abort is turned into a commit only at a creep (faster: lane keeping, searching on)
+        assert m._keeping_strands(creeping_only=True) == (strands and v <= m.sc.planner.slow_v_end_band_mps)
         # the verdict is the planner's: a stop there has (or has not) a drivable merge at any end speed
         x_stop = x_m + v * v / (2.0 * m.sc.vehicle.max_decel_mps2)
         if x_stop > 165.0:
