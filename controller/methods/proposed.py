@@ -770,7 +770,10 @@ class ProposedMethod(Method):
         tr = self.plan.trajectory
         assert tr is not None  # stored plans are ok, so they have one
         hold = self._can_stop_on_the_ramp() and self._commit_cuts_in(snap, tr)
-        if hold and not self._keeping_strands():
+        # holding on the path is for an AV that lane keeping would strand, unless the path would stop
+        # it too far over the line for the follower to pass beside while lane keeping would not
+        too_far = not self._leaves_room(snap, self._path_stop(tr)) and self._leaves_room(snap, self.state)
+        if hold and (too_far or not self._keeping_strands()):
             self.phase, self.plan = Phase.ABORT, None
             self.log(snap.t_rel_s, "abort", "committed path would cut in front of a follower: lane keeping")
             return self._keep_lane_step(snap)
@@ -801,6 +804,27 @@ class ProposedMethod(Method):
             speed_mps=speed,
             accel_mps2=(speed - self.state.speed_mps) / self.dt,
         )
+
+    def _path_stop(self, tr: QuinticTrajectory) -> VehicleState:
+        """Where braking at the vehicle's limit along the committed path stops the AV."""
+        st, veh = self.state, self.sc.vehicle
+        assert st is not None, "start() first"
+        v = max(st.speed_mps * math.cos(st.heading_rad), 0.0)
+        xr = min(max(st.x_m + v * v / (2.0 * veh.max_decel_mps2) - tr.x0_m, 0.0), tr.x_end_m)
+        y, slope = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1))
+        return VehicleState(x_m=tr.x0_m + xr, y_m=y, heading_rad=math.atan(slope), speed_mps=0.0)
+
+    def _leaves_room(self, snap: Snapshot, at: VehicleState) -> bool:
+        """Whether the AV's body at ``at`` (road-aligned box) is over the lane line by no more than
+        the main lane's spare width beside its widest follower, less ``planner.lateral_margin_m``:
+        SUMO places a vehicle in a lane by its centre, so a follower there does not brake for a body
+        over the line whose centre is not, and passes beside it (a fv_brake run: 0.81 m over, touched)."""
+        road, veh = self.road, self.sc.vehicle
+        _, cy, _, half_y = footprint(at, length_m=veh.length_m, width_m=veh.width_m)
+        line = road.lane_line_y_m
+        over = cy + half_y - line if road.main_lane_y_m > line else line - (cy - half_y)
+        widest = max((n.width_m for n in self._main_followers(snap)), default=0.0)
+        return over <= 0.5 * (road.main.width_m - widest) - self.sc.planner.lateral_margin_m
 
     def _can_stop_on_the_ramp(self) -> bool:
         """Whether braking at the vehicle's limit stops the AV before the ramp lane ends: holding the

@@ -76,3 +76,21 @@ def test_a_committed_av_that_lane_keeping_would_strand_waits_on_its_path(runs):
     assert "abort" not in kinds[kinds.index("commit") :]
     steps = pd.read_parquet(runs[10.0, 2] / "steps.parquet")
     assert not (steps.av_speed_mps < 0.1).any()  # it slowed on its path, never stood
+
+
+def test_a_held_av_never_stands_where_a_follower_cannot_pass_beside(root: Path, tmp_path: Path):
+    """fv_brake at +7 m, seed 3: committed, then a follower it would cut in front of. Holding on
+    its path would stop it 0.81 m over the lane line (the follower, whose lane SUMO's own AV is
+    not in, touched it); lane keeping, from 0.2 m over, lets the follower pass beside."""
+    sc = load_scenario(root / "scenarios" / "stress" / "fv_brake.toml")
+    run_to_dir(sc, RunSpec(distance_m=7.0, seed=3, method="proposed"), tmp_path)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["collisions"] == 0 and s["av_caused_collisions"] == 0
+    kinds = pd.read_parquet(tmp_path / "events.parquet").kind.tolist()
+    assert "commit" in kinds and kinds[kinds.index("commit") + 1] == "abort"
+    steps = pd.read_parquet(tmp_path / "steps.parquet")
+    road = road_for(sc)
+    room = 0.5 * (road.main.width_m - 2.0) - sc.planner.lateral_margin_m
+    standing = steps[steps.av_speed_mps < 0.1]
+    # the body's edge (heading straightened) is within the follower's spare width of the line
+    assert (standing.av_y_m + 0.5 * sc.vehicle.width_m - road.lane_line_y_m <= room + 1e-9).all()

@@ -189,3 +189,39 @@ def test_an_abort_strands_only_where_no_merge_from_a_stop_fits(paper_road):
         if x_stop > 165.0:
             stopped = VehicleState(x_m=x_stop, y_m=y_m, heading_rad=0.0, speed_mps=0.0)
             assert _merge_plan(m, paper_road, stopped).ok != strands
+
+
+def test_a_follower_passes_beside_only_a_body_over_the_line_by_less_than_the_spare_width(paper_road):
+    """Main lane 3.5 m, follower 2 m wide: 0.75 m spare, less the 0.5 m lateral margin."""
+    m = _method(paper_road)
+    line, half = paper_road.lane_line_y_m, 0.5 * m.sc.vehicle.width_m
+    follower = Neighbour(
+        "f", Lane.MAIN, VehicleState(x_m=150.0, y_m=paper_road.main_lane_y_m, heading_rad=0.0, speed_mps=8.0), 4.5, 2.0
+    )
+    room = 0.5 * (paper_road.main.width_m - 2.0) - m.sc.planner.lateral_margin_m
+    m.state = VehicleState(x_m=170.0, y_m=line - 2.0, heading_rad=0.0, speed_mps=0.0)
+    snap = _snap(m.state, [follower])
+
+    def over(edge_m: float) -> bool:
+        return m._leaves_room(snap, VehicleState(x_m=170.0, y_m=line - half + edge_m, heading_rad=0.0, speed_mps=0.0))
+
+    assert over(0.0) and over(room - 1e-6)
+    assert not over(room + 1e-3) and not over(0.81)  # the fv_brake run's 0.81 m: touched
+    # a wider follower leaves less room
+    wide = dataclasses.replace(follower, width_m=2.4)
+    at = VehicleState(x_m=170.0, y_m=line - half + room - 0.1, heading_rad=0.0, speed_mps=0.0)
+    assert m._leaves_room(snap, at) and not m._leaves_room(_snap(m.state, [wide]), at)
+
+
+def test_the_path_stop_is_on_the_path_at_the_braking_distance(paper_road):
+    m = _method(paper_road)
+    start = VehicleState(x_m=150.0, y_m=paper_road.ramp_lane_y_m, heading_rad=0.0, speed_mps=8.0)
+    plan = _merge_plan(m, paper_road, start)
+    assert plan.ok and plan.trajectory is not None
+    tr = plan.trajectory
+    m.state = start
+    stop = m._path_stop(tr)
+    braking_m = 8.0**2 / (2.0 * m.sc.vehicle.max_decel_mps2)
+    assert stop.x_m == pytest.approx(min(150.0 + braking_m, tr.x0_m + tr.x_end_m))
+    x_rel = np.array([stop.x_m - tr.x0_m])
+    assert stop.y_m == pytest.approx(float(np.polyval(tr.a[::-1], x_rel)[0]))
