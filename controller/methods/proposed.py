@@ -732,8 +732,8 @@ class ProposedMethod(Method):
     def _keep_lane_step(self, snap: Snapshot) -> VehicleState:
         """No safe way back, body within the ramp lane: toward the chosen gap like on the ramp,
         braking for what is ahead in either lane (stopping before the ramp end), and the heading
-        straightened as fast as the steering and lateral acceleration limits allow (holding y at
-        once would be a kink in the driven path)."""
+        straightened as fast as the steering angle, its rate and the lateral acceleration limits
+        allow (holding y at once would be a kink in the driven path)."""
         st = self.state
         assert st is not None and self.gap is not None, "start() first; the gap is chosen in this phase"
         veh = self.vehicle  # the limits the road's curve leaves
@@ -744,19 +744,20 @@ class ProposedMethod(Method):
             path_speed=True,  # the AV drives on along its (straightening) path at this speed
         )
         travel = 0.5 * (st.speed_mps + v) * self.dt
+        rate, L = self.sc.tracking.max_steer_rate_radps, veh.wheelbase_m
+        held = st.steer_rad if math.isfinite(st.steer_rad) else 0.0
         kappa = 0.0
         if travel > 1e-9:
-            k_max = min(
-                math.tan(veh.max_steer_rad) / veh.wheelbase_m, veh.max_lat_accel_mps2 / max(v, st.speed_mps) ** 2
-            )
-            kappa = min(max(-st.heading_rad / travel, -k_max), k_max)
-        moved = bicycle.step(
-            st,
-            speed_mps=travel / self.dt,
-            steer_rad=float(bicycle.steer_from_curvature(kappa, wheelbase_m=veh.wheelbase_m)),
-            dt_s=self.dt,
-            wheelbase_m=veh.wheelbase_m,
-        )
+            k_max = min(math.tan(veh.max_steer_rad) / L, veh.max_lat_accel_mps2 / max(v, st.speed_mps) ** 2)
+            # the heading the steering still turns while it unwinds to straight at its rate limit
+            # (curvature falling linearly over the distance driven meanwhile): aiming past it, the
+            # heading and the steering come to zero together instead of the heading overshooting
+            unwind = 0.5 * math.tan(held) / L * st.speed_mps * abs(held) / rate
+            kappa = min(max(-(st.heading_rad + unwind) / travel, -k_max), k_max)
+        # eq. 1's steering within the actuator's rate (tracking.max_steer_rate_radps): what is driven keeps it
+        steer = float(bicycle.steer_from_curvature(kappa, wheelbase_m=L))
+        steer = min(max(steer, held - rate * self.dt), held + rate * self.dt)
+        moved = bicycle.step(st, speed_mps=travel / self.dt, steer_rad=steer, dt_s=self.dt, wheelbase_m=L)
         return dataclasses.replace(moved, speed_mps=v, accel_mps2=(v - st.speed_mps) / self.dt)
 
     def _commit_step(self, snap: Snapshot) -> VehicleState:
@@ -785,9 +786,9 @@ class ProposedMethod(Method):
         stop = -self.sc.vehicle.max_decel_mps2 if hold else math.inf
         x, v_x = self._brake_along(self._band_leader(snap, to_y_m=self.road.main_lane_y_m), accel_mps2=stop)
         xr = min(x - tr.x0_m, tr.x_end_m)
-        y, slope = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1))
+        y, slope, bend = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1, 2))
         if x - tr.x0_m >= tr.x_end_m:
-            self.phase, slope, self._holding = Phase.MAIN, 0.0, False
+            self.phase, slope, bend, self._holding = Phase.MAIN, 0.0, 0.0, False
             self.unsat.reset()
             self.log(snap.t_rel_s + self.dt, "merge", f"x={x:.2f} (committed)")
         # the IDM step braked the x component; the path speed, whose heading changes within the
@@ -797,12 +798,14 @@ class ProposedMethod(Method):
             max(v_x * math.sqrt(1.0 + slope * slope), v0 - veh.max_decel_mps2 * self.dt),
             v0 + veh.max_accel_mps2 * self.dt,
         )
+        kappa = bend / (1.0 + slope * slope) ** 1.5  # the path's curvature: the steering it takes (eq. 1)
         return VehicleState(
             x_m=x,
             y_m=y,
             heading_rad=math.atan(slope),
             speed_mps=speed,
             accel_mps2=(speed - self.state.speed_mps) / self.dt,
+            steer_rad=float(bicycle.steer_from_curvature(kappa, wheelbase_m=veh.wheelbase_m)),
         )
 
     def _path_stop(self, tr: QuinticTrajectory) -> VehicleState:

@@ -94,3 +94,13 @@ def test_a_held_av_never_stands_where_a_follower_cannot_pass_beside(root: Path, 
     standing = steps[steps.av_speed_mps < 0.1]
     # the body's edge (heading straightened) is within the follower's spare width of the line
     assert (standing.av_y_m + 0.5 * sc.vehicle.width_m - road.lane_line_y_m <= room + 1e-9).all()
+
+
+def test_what_is_driven_keeps_the_steering_rate(runs, combined):
+    """Aborts, lane keeping, commits and replans from the measured state: the executed steering
+    (steps.parquet) never changes faster than tracking.max_steer_rate_radps (6.5 rad/s on d36abeb,
+    the step lane keeping began)."""
+    rate = combined.tracking.max_steer_rate_radps
+    for d in runs.values():
+        steps = pd.read_parquet(d / "steps.parquet")
+        assert steps.av_steer_rate_radps.abs().max() <= rate + 1e-9, d.name

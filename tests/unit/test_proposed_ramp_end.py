@@ -7,6 +7,7 @@ planner itself would fail. Plain arrays and the paper's road; no SUMO."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -225,3 +226,29 @@ def test_the_path_stop_is_on_the_path_at_the_braking_distance(paper_road):
     assert stop.x_m == pytest.approx(min(150.0 + braking_m, tr.x0_m + tr.x_end_m))
     x_rel = np.array([stop.x_m - tr.x0_m])
     assert stop.y_m == pytest.approx(float(np.polyval(tr.a[::-1], x_rel)[0]))
+
+
+@pytest.mark.parametrize(("speed_mps", "steer_rad", "heading_rad"), [(8.0, 0.15, 0.1), (8.0, -0.15, 0.1), (3.0, -0.5, 0.2), (0.0, 0.4, 0.05)])
+def test_lane_keeping_straightens_within_the_steering_rate(paper_road, speed_mps, steer_rad, heading_rad):
+    """Lane keeping after an abort steers within tracking.max_steer_rate_radps (what is driven keeps
+    it: it jumped from +0.16 to -0.5 rad in one step before), and the heading comes to zero."""
+    m = _method(paper_road)
+    rate = m.sc.tracking.max_steer_rate_radps
+    st = VehicleState(
+        x_m=120.0, y_m=paper_road.ramp_lane_y_m, heading_rad=heading_rad, speed_mps=speed_mps, steer_rad=steer_rad
+    )
+    m.state = st
+    m.gap = m._choose_gap(_snap(st))
+    headings, steers = [], [steer_rad]
+    for _ in range(60):
+        m.state = st
+        nxt = m._keep_lane_step(_snap(st))
+        st = dataclasses.replace(nxt, x_m=min(nxt.x_m, 120.0))  # the ramp end stays far ahead
+        steers.append(st.steer_rad)
+        headings.append(st.heading_rad)
+    assert np.abs(np.diff(steers)).max() <= rate * DT + 1e-12
+    if speed_mps > 0.0:
+        # at most what the steering turns while it unwinds at its rate (curvature falling linearly)
+        unwind = 0.5 * math.tan(abs(steer_rad)) / m.sc.vehicle.wheelbase_m * speed_mps * abs(steer_rad) / rate
+        assert abs(headings[-1]) < 0.02 and max(abs(h) for h in headings) <= heading_rad + unwind + 0.01
+    assert abs(steers[-1]) <= rate * DT + 1e-12  # the steering unwound as well
