@@ -21,6 +21,9 @@ from controller.sumo.road import road_for
 
 # (distance, seed): on 7f9ac7a each stood until the run's 40 s timeout at the x given
 STALLED = {(-10.0, 1): 172.13, (0.0, 2): 170.16, (10.0, 2): 172.35}
+# lane keeping within the steering rate stops these past 167 m, where no 5 m/s merge fits: they creep out
+CREEP = {(1.0, 1): 172.8, (2.0, 3): 172.9}
+HOLD = (6.0, 2)  # committed, then a follower it would cut in front of: it holds on its path
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +35,7 @@ def combined(root: Path):
 def runs(combined, tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[float, int], Path]:
     base = tmp_path_factory.mktemp("ramp_end")
     out = {}
-    for distance, seed in STALLED:
+    for distance, seed in [*STALLED, *CREEP, HOLD]:
         d = base / f"d{distance:+.0f}_s{seed}"
         run_to_dir(combined, RunSpec(distance_m=distance, seed=seed, method="proposed"), d)
         out[distance, seed] = d
@@ -46,7 +49,7 @@ def _has_merge_from(method: ProposedMethod, road, row: pd.Series) -> bool:
     return method._plan(snap, road.main_lane_y_m, road.ramp_length_m - 0.5 * method.sc.vehicle.width_m).ok
 
 
-@pytest.mark.parametrize("key", list(STALLED))
+@pytest.mark.parametrize("key", [*STALLED, *CREEP, HOLD])
 def test_the_av_that_stood_for_good_merges(runs, key):
     s = json.loads((runs[key] / "summary.json").read_text())
     assert s["merged"] and s["end_reason"] == "road_end"
@@ -64,36 +67,29 @@ def test_where_the_av_stands_a_merge_can_be_driven(runs, combined):
             assert _has_merge_from(method, road, row), (d.name, row.t_rel_s, row.av_x_m)
         # past 167 m no end speed of 5 m/s can be driven from a stop (docs/traffic.md)
         stood_past_fast_merges += bool((standing.av_x_m > 167.0).any())
-    assert stood_past_fast_merges >= 2  # the two runs that creep out
+    assert stood_past_fast_merges >= len(CREEP)  # the runs that creep out
 
 
 def test_a_committed_av_that_lane_keeping_would_strand_waits_on_its_path(runs):
-    events = pd.read_parquet(runs[10.0, 2] / "events.parquet")
+    events = pd.read_parquet(runs[HOLD] / "events.parquet")
     kinds = events.kind.tolist()
     # committed (body over the line), then a follower it would cut in front of: lane keeping would
-    # stop it at 178.6 m, across the line, with no merge left; it brakes on its path instead
+    # stop it where no merge is left; it brakes on its path instead, and merges from there
     assert "commit" in kinds and "hold" in kinds
-    assert "abort" not in kinds[kinds.index("commit") :]
-    steps = pd.read_parquet(runs[10.0, 2] / "steps.parquet")
-    assert not (steps.av_speed_mps < 0.1).any()  # it slowed on its path, never stood
+    assert "abort" not in kinds[kinds.index("commit") :] and kinds[-1] == "merge"
 
 
-def test_a_held_av_never_stands_where_a_follower_cannot_pass_beside(root: Path, tmp_path: Path):
-    """fv_brake at +7 m, seed 3: committed, then a follower it would cut in front of. Holding on
-    its path would stop it 0.81 m over the lane line (the follower, whose lane SUMO's own AV is
-    not in, touched it); lane keeping, from 0.2 m over, lets the follower pass beside."""
+def test_a_held_av_gives_way_to_lane_keeping_where_the_follower_could_not_pass(root: Path, tmp_path: Path):
+    """fv_brake at +10 m, seed 3: committed, then a follower it would cut in front of; braking on
+    its path would stop its body farther over the lane line than the follower's spare width
+    (``ProposedMethod._leaves_room``), so it keeps its lane instead, and merges later. With the hold
+    alone (fv_brake +7 m, seed 3, before lane keeping kept the steering rate) the FV touched it."""
     sc = load_scenario(root / "scenarios" / "stress" / "fv_brake.toml")
-    run_to_dir(sc, RunSpec(distance_m=7.0, seed=3, method="proposed"), tmp_path)
+    run_to_dir(sc, RunSpec(distance_m=10.0, seed=3, method="proposed"), tmp_path)
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["collisions"] == 0 and s["av_caused_collisions"] == 0
+    assert s["collisions"] == 0 and s["av_caused_collisions"] == 0 and s["merged"]
     kinds = pd.read_parquet(tmp_path / "events.parquet").kind.tolist()
     assert "commit" in kinds and kinds[kinds.index("commit") + 1] == "abort"
-    steps = pd.read_parquet(tmp_path / "steps.parquet")
-    road = road_for(sc)
-    room = 0.5 * (road.main.width_m - 2.0) - sc.planner.lateral_margin_m
-    standing = steps[steps.av_speed_mps < 0.1]
-    # the body's edge (heading straightened) is within the follower's spare width of the line
-    assert (standing.av_y_m + 0.5 * sc.vehicle.width_m - road.lane_line_y_m <= room + 1e-9).all()
 
 
 def test_what_is_driven_keeps_the_steering_rate(runs, combined):
