@@ -228,7 +228,9 @@ def test_the_path_stop_is_on_the_path_at_the_braking_distance(paper_road):
     assert stop.y_m == pytest.approx(float(np.polyval(tr.a[::-1], x_rel)[0]))
 
 
-@pytest.mark.parametrize(("speed_mps", "steer_rad", "heading_rad"), [(8.0, 0.15, 0.1), (8.0, -0.15, 0.1), (3.0, -0.5, 0.2), (0.0, 0.4, 0.05)])
+@pytest.mark.parametrize(
+    ("speed_mps", "steer_rad", "heading_rad"), [(8.0, 0.15, 0.1), (8.0, -0.15, 0.1), (3.0, -0.5, 0.2), (0.0, 0.4, 0.05)]
+)
 def test_lane_keeping_straightens_within_the_steering_rate(paper_road, speed_mps, steer_rad, heading_rad):
     """Lane keeping after an abort steers within tracking.max_steer_rate_radps (what is driven keeps
     it: it jumped from +0.16 to -0.5 rad in one step before), and the heading comes to zero."""
