@@ -19,6 +19,7 @@ step, the only file that differs between identical runs).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -76,6 +77,9 @@ class FleetAV:
     end_reason: str = "run_end"  # "road_end": handed back to SUMO at the road end; "left": gone from the net
     end_s: float = math.nan
     at_insertion: bool = True  # taken over in the step SUMO inserted it (else after its approach)
+    # its last command's steering: SUMO has none, and the method starts plans and lane keeping from
+    # the steering held (as the single AV's vehicle layer reports it, controller/run/vehicle.py)
+    steer_rad: float = 0.0
 
 
 @dataclass
@@ -149,6 +153,7 @@ def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> No
                 continue
             if last:
                 continue
+            snap = dataclasses.replace(snap, av=dataclasses.replace(snap.av, steer_rad=av.steer_rad))
             c0 = time.perf_counter_ns()
             cmd = av.method.act(snap)
             ctrl_ns += time.perf_counter_ns() - c0
@@ -156,7 +161,7 @@ def fleet_loop(sim: Sim, sc: Scenario, spec: RunSpec, rec: FleetRecording) -> No
             waiting += snap.av_lane == Lane.RAMP and snap.av.speed_mps < STOP_SPEED_MPS
             if cmd is not None:
                 sim.move_vehicle(vid, cmd)
-                av.cmd_speed = cmd.speed_mps
+                av.cmd_speed, av.steer_rad = cmd.speed_mps, cmd.steer_rad
                 moved.append(vid)
         if last:
             return
