@@ -386,13 +386,9 @@ class ProposedMethod(Method):
         x_limit_m: float,
         obstacles: list[Neighbour],
     ) -> Plan:
-        p, road = planner.cfg, self.road
+        p = planner.cfg
         assert self.state is not None, "start() first"
         v, v_slot = self.state.speed_mps, self._slot_speed(snap)
-        # the ramp lane ends at x_limit: by then the body must have left it (right edge on the line)
-        line = road.lane_line_y_m
-        side = 1.0 if y_target_m >= self.state.y_m else -1.0
-        clear = line + side * 0.5 * self.sc.vehicle.width_m
         # eq. 7's v_comfort: the speed of the gap the AV merges into; when no candidate reaches
         # it within the limits, that speed within the band around the AV's own
         banded = min(max(v_slot, v - p.v_end_band_mps), v + p.v_end_band_mps)
@@ -411,19 +407,28 @@ class ProposedMethod(Method):
                 desired_speed_mps=self.sc.av.desired_speed_mps,
                 t_now_s=snap.t_rel_s,
                 v_end_mps=v_end,
-                clear_y_m=clear if side > 0 else None,
+                clear_y_m=self._clear_y_m(self.state.y_m, y_target_m),
             )
             # only a plan that succeeds is kept (the first one for Figs 2-3)
             plan = self._kinematics.plan(planner, request)
         assert plan is not None  # the loop runs at least once
         return plan
 
+    def _merge_x_limit_m(self) -> float:
+        """Where a merge's body must have left the ramp lane: the clear rule holds the front bumper's
+        corner line, and the turned body's front corner runs up to half a width ahead of the bumper."""
+        return self.road.ramp_length_m - 0.5 * self.sc.vehicle.width_m
+
+    def _clear_y_m(self, y_from_m: float, y_target_m: float) -> float | None:
+        """Toward the main lane, the y the body must have reached by the ramp end (its right edge on
+        the lane line); ``None`` (no rule) back toward the ramp lane."""
+        side = 1.0 if y_target_m >= y_from_m else -1.0
+        return self.road.lane_line_y_m + side * 0.5 * self.sc.vehicle.width_m if side > 0 else None
+
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
         if self._gap_rule_broken_now(snap):
             return False
-        # the clear rule holds the front bumper's corner line; the turned body's front corner
-        # runs up to half a width ahead of the bumper, so the line is crossed that much earlier
-        plan = self._plan(snap, y_target_m, self.road.ramp_length_m - 0.5 * self.sc.vehicle.width_m)
+        plan = self._plan(snap, y_target_m, self._merge_x_limit_m())
         if not plan.ok:
             return False
         self.plan, self.plan_t0_s = plan, snap.t_rel_s
@@ -631,16 +636,14 @@ class ProposedMethod(Method):
             return False
         p = self.sc.planner
         slowest = (p.slow_v_end_band_mps, *creep_speeds(p.slow_v_end_band_mps, p.slow_creep_mps))[-1]
-        half_width = 0.5 * veh.width_m
-        side = 1.0 if road.main_lane_y_m >= st.y_m else -1.0
         request = PlanRequest(  # as _try_plan's and _plan_with's
             VehicleState(x_m=x_stop, y_m=st.y_m, heading_rad=0.0, speed_mps=0.0),
             y_target_m=road.main_lane_y_m,
-            x_limit_m=road.ramp_length_m - half_width,
+            x_limit_m=self._merge_x_limit_m(),
             obstacles=[],
             desired_speed_mps=self.sc.av.desired_speed_mps,
             v_end_mps=slowest,
-            clear_y_m=road.lane_line_y_m + side * half_width if side > 0 else None,
+            clear_y_m=self._clear_y_m(st.y_m, road.main_lane_y_m),
         )
         return not drivable(self._stop_verdicts.plan(self.slow_planner, request))  # holding: the same stop
 
