@@ -24,6 +24,9 @@ STALLED = {(-10.0, 1): 172.13, (0.0, 2): 170.16, (10.0, 2): 172.35}
 # lane keeping within the steering rate stops these past 167 m, where no 5 m/s merge fits: they creep out
 CREEP = {(1.0, 1): 172.8, (2.0, 3): 172.9}
 HOLD = (6.0, 2)  # committed, then a follower it would cut in front of: it holds on its path
+# after a commit, a replan from the turned state dipped toward the ramp side past the ramp end
+# (41.7 m of ramp overrun when plans were kept within both lanes at every x)
+PAST_END = (10.0, 8)
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +38,7 @@ def combined(root: Path):
 def runs(combined, tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[float, int], Path]:
     base = tmp_path_factory.mktemp("ramp_end")
     out = {}
-    for distance, seed in [*STALLED, *CREEP, HOLD]:
+    for distance, seed in [*STALLED, *CREEP, HOLD, PAST_END]:
         d = base / f"d{distance:+.0f}_s{seed}"
         run_to_dir(combined, RunSpec(distance_m=distance, seed=seed, method="proposed"), d)
         out[distance, seed] = d
@@ -49,7 +52,7 @@ def _has_merge_from(method: ProposedMethod, road, row: pd.Series) -> bool:
     return method._plan(snap, road.main_lane_y_m, road.ramp_length_m - 0.5 * method.sc.vehicle.width_m).ok
 
 
-@pytest.mark.parametrize("key", [*STALLED, *CREEP, HOLD])
+@pytest.mark.parametrize("key", [*STALLED, *CREEP, HOLD, PAST_END])
 def test_the_av_that_stood_for_good_merges(runs, key):
     s = json.loads((runs[key] / "summary.json").read_text())
     assert s["merged"] and s["end_reason"] == "road_end"
@@ -100,3 +103,9 @@ def test_what_is_driven_keeps_the_steering_rate(runs, combined):
     for d in runs.values():
         steps = pd.read_parquet(d / "steps.parquet")
         assert steps.av_steer_rate_radps.abs().max() <= rate + 1e-9, d.name
+
+
+def test_no_body_corner_runs_past_the_ramp_end_on_the_ramp_side(runs):
+    """Past the ramp end only the main lane exists: a plan that leaves it there is not admissible."""
+    for d in runs.values():
+        assert json.loads((d / "summary.json").read_text())["ramp_overrun_m"] == 0.0, d.name
