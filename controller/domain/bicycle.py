@@ -103,6 +103,19 @@ def motion_along_path(
     return v, xdd * root + v * v * kappa * yp, kappa
 
 
+def motion_along_path_scalar(
+    *, x_dot_mps: float, x_ddot_mps2: float, slope: float, slope_dx_per_m: float
+) -> tuple[float, float, float]:
+    """:func:`motion_along_path` of one sample in plain floats: the same operations in the same
+    order (IEEE double, and ``math.sqrt`` is correctly rounded as ``np.sqrt`` is), so the same
+    numbers, without numpy's cost per call on 0-d arrays (one trajectory sample per control step)."""
+    q = 1.0 + slope * slope
+    root = math.sqrt(q)
+    v = x_dot_mps * root
+    kappa = slope_dx_per_m / (q * root)
+    return v, x_ddot_mps2 * root + v * v * kappa * slope, kappa
+
+
 def limits_on_curve(vehicle: VehicleConfig, *, curvature_per_m: float, speed_mps: float) -> VehicleConfig:
     """The vehicle's limits for a path planned in lane coordinates along a lane that itself
     turns with curvature up to ``|curvature_per_m|``.

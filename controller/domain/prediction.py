@@ -44,6 +44,7 @@ from controller.config import FollowerConfig
 from controller.domain.state import Neighbour
 
 MODELS = ("constant_velocity", "constant_acceleration", "idm_follower")
+_DEFAULT_FOLLOWER = FollowerConfig()  # frozen: built once, not on every prediction
 MAX_SUBSTEP_S = 0.1  # the IDM followers are integrated in steps of at most this (the simulation's step)
 
 
@@ -111,7 +112,7 @@ def predict(
         ],
         dtype=float,
     ).reshape(n, 7)
-    f = follower or FollowerConfig()
+    f = follower or _DEFAULT_FOLLOWER
     if model == "idm_follower" and ego is not None and n > 0:
         return _idm_followers(st, t, ego, f)
     x0, y0, h, v0, a = st[:, :5].T.reshape((5, n) + (1,) * t.ndim)  # per obstacle, broadcast over time

@@ -290,15 +290,19 @@ class ArrowClusterPlanner:
         self._rhs_o[3] = 1.0
         self._rhs_u = np.empty((M, 3, N), dtype=dt)  # u = x/x_e: (1, T/x_e, T^2/x_e)
         self._rhs_u[:, 0] = 1.0
-        self._kin = np.empty((R + 1, K, M, N), dtype=dt)  # x', x'', y', y'' (, y^(3)) (contiguous: reused for dy)
+        self._kin = np.empty((4, K, M, N), dtype=dt)  # x', x'', y', y'' (contiguous: reused for dy)
         self._xd_xdd, self._yd = self._kin[:2], self._kin[2:]
         self._pow = np.empty((6, M, K * N), dtype=dt)  # u^1..u^5, 1 per m over (k, n)
         self._pow[5] = 1.0
         self._mot = self._pow[: len(motion)].reshape(-1, K, M, N)  # rows of _MOTION: v, a_t, kappa, a_lat (, rate)
-        self._y_mk = np.empty((M, R, K * N), dtype=dt)
-        flat = self._y_mk.reshape(-1)
+        # y~, y', y'' (, y^(3)) per m laid out (order, m, sample): the batched matmul over m writes each
+        # m's (R, K N) block with the row stride M K N (BLAS's ldc, where the results go, not how they
+        # are computed), so each order is one contiguous block and y^(3) needs no copy
+        self._y_rmk = np.empty((R, M, K * N), dtype=dt)
+        flat = self._y_rmk.reshape(-1)
+        # q, r, t over y~, y', y'' once those are copied out; t is free again by the rate's scratch w
         self._q_buf, self._r_buf, self._t_buf = (flat[i * E : (i + 1) * E].reshape(K, M, N) for i in range(3))
-        self._w_buf = flat[3 * E : 4 * E].reshape(K, M, N) if self._rate else self._t_buf
+        self._w_buf = self._t_buf
         # -s_x t_gap v_AV (after the motion stage); its own buffer when the post rows outnumber the spare
         self._neg_tv = flat[: kx * C].reshape(kx, M, N) if kx * C <= flat.size else np.empty((kx, M, N), dtype=dt)
         self._ys = np.empty((kx, M, N), dtype=dt)  # y~, post rows = y_target
@@ -447,10 +451,10 @@ class ArrowClusterPlanner:
         R = self._orders
         rows_y = alpha @ self._d_arc  # (M, 6 R + G): the y, y', ... rows in the buffer's power order, y' at the nodes
         a3 = (rows_y[:, : 6 * R].reshape(M, R, 6) * xp[:, 2 : 2 + R, None]).astype(dt)
-        np.matmul(a3, p.transpose(1, 0, 2), out=self._y_mk)
-        y_mk = self._y_mk.reshape(M, R, K, N)
-        self._ys[:K] = y_mk[:, 0].transpose(1, 0, 2)
-        self._yd[...] = y_mk[:, 1:].transpose(1, 2, 0, 3)
+        np.matmul(a3, p.transpose(1, 0, 2), out=self._y_rmk.transpose(1, 0, 2))
+        y_rmk = self._y_rmk.reshape(R, M, K, N)
+        self._ys[:K] = y_rmk[0].transpose(1, 0, 2)
+        self._yd[...] = y_rmk[1:3].transpose(0, 2, 1, 3)
         if y_target_m != self._ys_target:  # the post rows: the AV on the target lane's centre
             self._ys[K:], self._ys_target = self._sy * y_target_m, y_target_m
 
@@ -562,12 +566,12 @@ class ArrowClusterPlanner:
 
         In the rate formula of :meth:`_motion` q, r and 1 + (L kappa)^2 are >= 1, so
         |delta'| <= L |x'| (|y'''| + 3 |y'| y''^2), and with the largest values over every sample:
-        |x'| <= |speed| (r >= 1), y'^2 = q - 1, |y''| = |kappa| q^(3/2), and |y'''| (``_yd[2]``). Each
+        |x'| <= |speed| (r >= 1), y'^2 = q - 1, |y''| = |kappa| q^(3/2), and |y'''| (``_y_rmk[3]``). Each
         is widened by the float32 rounding that recovers it; below the limit by :data:`RATE_MARGIN`
         (far more than the rounding of the formula's 14 operations) the computed rate cannot break
         it either, so the flags are those the full computation gives.
         """
-        y3 = self._yd[2]
+        y3 = self._y_rmk[3]
         q_max, y3_max, y3_min = float(q.max()), float(y3.max()), float(y3.min())
         v_max, v_min, k_max, k_min = float(mx[0].max()), float(mn[0].min()), float(mx[2].max()), float(mn[2].min())
         if not all(map(math.isfinite, (q_max, y3_max, y3_min, v_max, v_min, k_max, k_min))):
@@ -612,7 +616,8 @@ class ArrowClusterPlanner:
             np.multiply(yp, ypp, out=w)
             w *= ypp
             w *= 3.0
-            np.multiply(self._yd[2], q, out=rate)
+            M, N = self.grid.shape
+            np.multiply(self._y_rmk[3].reshape(M, -1, N).transpose(1, 0, 2), q, out=rate)  # y^(3) as (k, m, n)
             rate -= w
             rate *= self._xd_xdd[0]
             np.multiply(q, q, out=w)

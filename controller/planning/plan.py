@@ -14,13 +14,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from controller.config import PlannerConfig, VehicleConfig
-from controller.domain.bicycle import motion_along_path, steer_from_curvature
+from controller.domain.bicycle import motion_along_path_scalar, steer_from_curvature
 from controller.domain.prediction import predict
 from controller.domain.state import Neighbour, VehicleState
 from controller.planning import quintic
@@ -54,6 +55,8 @@ def gap_conflict(
     """
     dx, dy = np.asarray(dx_m, dtype=float), np.asarray(dy_m, dtype=float)
     overlap: NDArray[np.bool_] = np.abs(dy) < 0.5 * (vehicle.width_m + np.asarray(width_obs_m)) + cfg.lateral_margin_m
+    if overlap.shape == dx.shape and not overlap.any():  # nobody alongside: the same all-False flags
+        return overlap
     ahead = dx >= 0
     gap = np.where(ahead, dx - vehicle.length_m, -dx - np.asarray(length_obs_m))
     v_behind = np.where(ahead, v_obs_mps, v_av_mps)
@@ -195,22 +198,34 @@ class QuinticTrajectory:
             )
         xr, xd, xdd = (quintic.evaluate_scalar(b, t, order=r) for r in (0, 1, 2))
         y, yp, ypp = (quintic.evaluate_scalar(a, xr, order=r) for r in (0, 1, 2))
-        v, acc, kappa = motion_along_path(x_dot_mps=xd, x_ddot_mps2=xdd, slope=yp, slope_dx_per_m=ypp)
+        v, acc, kappa = motion_along_path_scalar(x_dot_mps=xd, x_ddot_mps2=xdd, slope=yp, slope_dx_per_m=ypp)
         return VehicleState(
             x_m=self.x0_m + xr,
             y_m=y,
             heading_rad=math.atan(yp),
-            speed_mps=float(v),
-            accel_mps2=float(acc),
+            speed_mps=v,
+            accel_mps2=acc,
             steer_rad=float(steer_from_curvature(kappa, wheelbase_m=self.wheelbase_m)),
         )
 
+    @cached_property
+    def _slopes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The coefficients of x'(t) and y'(x): ``quintic.evaluate``'s own ``c @ derivative_matrix(1)``,
+        computed once, with the unused top coefficient set to +0, so that evaluating them as order 0
+        (Horner's first step: +0 s + 0 = +0 for finite s, the +0 it starts from) is the same sequence
+        of products and sums as evaluating the trajectory's coefficients with ``order=1``."""
+        d1 = quintic.derivative_matrix(1)
+        xd, yd = (np.asarray(c, dtype=float) @ d1 for c in (self.b, self.a))
+        xd[5] = yd[5] = 0.0
+        return xd, yd
+
     def motion(self, t_rel_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Vectorised (x, y, speed) at ``t_rel_s`` after t0, with the same clamping as :meth:`sample`."""
-        t = np.clip(np.asarray(t_rel_s, dtype=float), 0.0, None)
+        t = np.maximum(np.asarray(t_rel_s, dtype=float), 0.0)  # what np.clip(t, 0, None) calls
         tc = np.minimum(t, self.t_end_s)
+        xd, yd = self._slopes
         xr = quintic.evaluate(self.b, tc)
-        v = quintic.evaluate(self.b, tc, 1) * np.sqrt(1.0 + quintic.evaluate(self.a, xr, 1) ** 2)
+        v = quintic.evaluate(xd, tc) * np.sqrt(1.0 + quintic.evaluate(yd, xr) ** 2)
         after = t > self.t_end_s
         xr = np.where(after, self.x_end_m + self.v_end_mps * (t - self.t_end_s), xr)
         y = quintic.evaluate(self.a, np.minimum(xr, self.x_end_m))

@@ -86,10 +86,14 @@ def evaluate(coeffs: ArrayLike, s: ArrayLike, order: int = 0) -> NDArray[np.floa
     """``p^(order)(s)``; ``coeffs[..., j]`` broadcasts against ``s`` (Horner)."""
     c = np.asarray(coeffs, dtype=float) @ derivative_matrix(order) if order else np.asarray(coeffs, dtype=float)
     s = np.asarray(s, dtype=float)
-    out = np.zeros(np.broadcast_shapes(c.shape[:-1], s.shape))
-    for j in range(NUM_COEFFS - 1 - order, -1, -1):
-        out = out * s + c[..., j]
-    return out
+    if c.ndim == 1:  # one polynomial (a trajectory's): its coefficients as plain floats, the cheapest operand
+        out, cols = np.zeros(s.shape), c.tolist()
+    else:
+        out, cols = np.zeros(np.broadcast_shapes(c.shape[:-1], s.shape)), [c[..., j] for j in range(NUM_COEFFS)]
+    for j in range(NUM_COEFFS - 1 - order, -1, -1):  # in place: the same products and sums as out * s + c_j
+        out *= s
+        out += cols[j]
+    return out if out.ndim else out[()]  # a 0-d result as a scalar, as numpy's operators return it
 
 
 def evaluate_scalar(coeffs: Sequence[float], s: float, order: int = 0) -> float:
