@@ -120,8 +120,11 @@ def predict(
         a = np.where(a < -f.emergency_decel_mps2, a, 0.0)
     if model != "constant_velocity":
         # time until a braking vehicle stops (inf when it does not brake)
-        t_stop = np.where(a < 0, -v0 / np.where(a < 0, a, -1.0), np.inf)
-        tc = np.minimum(t, t_stop)
+        brakes = a < 0
+        if brakes.any():
+            tc = np.minimum(t, np.where(brakes, -v0 / np.where(brakes, a, -1.0), np.inf))
+        else:  # nobody brakes: min(t, inf) is t
+            tc = t
         dist = v0 * tc + 0.5 * a * tc * tc
         speed = np.maximum(v0 + a * tc, 0.0)
         vx, vy = np.cos(h), np.sin(h)  # displacement = distance along the heading

@@ -573,7 +573,8 @@ class ArrowClusterPlanner:
         """
         y3 = self._y_rmk[3]
         q_max, y3_max, y3_min = float(q.max()), float(y3.max()), float(y3.min())
-        v_max, v_min, k_max, k_min = float(mx[0].max()), float(mn[0].min()), float(mx[2].max()), float(mn[2].min())
+        v_max, k_max = map(float, np.maximum.reduce(mx[0:3:2], axis=(1, 2)).tolist())  # speed and curvature rows
+        v_min, k_min = map(float, np.minimum.reduce(mn[0:3:2], axis=(1, 2)).tolist())
         if not all(map(math.isfinite, (q_max, y3_max, y3_min, v_max, v_min, k_max, k_min))):
             return False
         grow = 1.0 + 2.0**-20  # a few float32 roundings
@@ -812,6 +813,7 @@ class ArrowClusterPlanner:
         np.greater(dxr, self._neg_tv, out=b2)
         b1 &= b2
         dy_all: NDArray[np.floating[Any]] | None  # every obstacle's dy~^2 at once (n_obs or 1, kx, M, N)
+        dy_each: Sequence[NDArray[np.floating[Any]]] | NDArray[np.floating[Any]]  # per obstacle (n_obs, kx, M, N)
         if lanes and affine and not lateral:  # on fixed lanes: dy~^2 and the overlap once per lane and plan
             slots = [self._lane(row[2], row[5], par_s[i]) for i, row in enumerate(rows)]
             dy_each = [self._lane_dy2[s] for s, _ in slots]
@@ -823,8 +825,7 @@ class ArrowClusterPlanner:
                     b1[i] &= self._lane_overlap[lat]
                 dy_all = None
         else:
-            dy = dy_all = self._dy[:n_obs]
-            dy_each = list(dy)
+            dy = dy_all = dy_each = self._dy[:n_obs]
             if y_obs is None:  # dy~ = y~ - y~0 - vy~ t
                 np.multiply(par_s[:, 3], self._times(t_e, dt), out=dy)
                 np.subtract(self._ys, dy, out=dy)
