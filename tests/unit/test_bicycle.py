@@ -10,6 +10,8 @@ from controller.domain.bicycle import (
     LIMIT_REASONS,
     Limits,
     curvature_from_steer,
+    motion_along_path,
+    motion_along_path_scalar,
     steer_from_curvature,
     step,
     xt_start,
@@ -182,3 +184,13 @@ def test_a_curved_lane_takes_its_share_of_the_steering_and_lateral_limits():
     assert left.max_lat_accel_mps2 == pytest.approx(4.0 - 26.4**2 / 500.0)  # 2.61 m/s^2 left to the lane change
     with pytest.raises(ValueError, match="radius 150 m"):
         limits_on_curve(v, curvature_per_m=1.0 / 150.0, speed_mps=26.4)  # 4.65 m/s^2 on the curve alone
+
+
+def test_scalar_motion_along_path_is_the_array_one_bit_for_bit():
+    """The per-step trajectory sample uses the plain-float form: the same three numbers."""
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        xd, xdd, yp, ypp = rng.normal(size=4) * (20.0, 2.0, 0.2, 0.02)
+        got = motion_along_path_scalar(x_dot_mps=xd, x_ddot_mps2=xdd, slope=yp, slope_dx_per_m=ypp)
+        want = motion_along_path(x_dot_mps=xd, x_ddot_mps2=xdd, slope=yp, slope_dx_per_m=ypp)
+        assert [v.hex() for v in got] == [float(v).hex() for v in want]

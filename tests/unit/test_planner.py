@@ -10,12 +10,12 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from controller.config import PlannerConfig, VehicleConfig
-from controller.domain.bicycle import Limits
+from controller.domain.bicycle import Limits, motion_along_path, steer_from_curvature
 from controller.domain.state import Neighbour, VehicleState
 from controller.methods.plan_tables import candidate_paths_frame, candidates_frame
 from controller.planning import quintic
 from controller.planning.arrow_cluster import REASONS, ArrowClusterPlanner, PlanRequest, QuinticTrajectory
-from controller.planning.plan import CandidateTable, ClusterGrid, paper_grid
+from controller.planning.plan import CandidateTable, ClusterGrid, gap_conflict, paper_grid
 from tests.oracles.planner_reference import candidate_motion, candidate_steer_rate, end_distance_limit, plan_reference
 
 VEH = VehicleConfig()
@@ -696,6 +696,89 @@ def test_vectorised_motion_matches_sample_and_the_plan_summary():
     assert len(chosen) == 12 and chosen.feasible.all()
     assert chosen.x_m.iloc[-1] == pytest.approx(MIDWAY.x_m + tr.x_end_m)
     assert chosen.t_s.iloc[-1] == pytest.approx(tr.t_end_s)
+
+
+def _motion_written_out(tr, t_rel_s):
+    """``QuinticTrajectory.motion`` as first written (the oracle): one ``evaluate`` call per quantity."""
+    t = np.clip(np.asarray(t_rel_s, dtype=float), 0.0, None)
+    tc = np.minimum(t, tr.t_end_s)
+    xr = quintic.evaluate(tr.b, tc)
+    v = quintic.evaluate(tr.b, tc, 1) * np.sqrt(1.0 + quintic.evaluate(tr.a, xr, 1) ** 2)
+    after = t > tr.t_end_s
+    xr = np.where(after, tr.x_end_m + tr.v_end_mps * (t - tr.t_end_s), xr)
+    y = quintic.evaluate(tr.a, np.minimum(xr, tr.x_end_m))
+    return tr.x0_m + xr, y, np.where(after, tr.v_end_mps, v)
+
+
+def _sample_written_out(tr, t_rel_s):
+    """``QuinticTrajectory.sample`` with the bicycle's array function (the oracle), as a tuple of floats."""
+    t = max(float(t_rel_s), 0.0)
+    a, b = tr.a.tolist(), tr.b.tolist()
+    if t >= tr.t_end_s:
+        y_end = quintic.evaluate_scalar(a, tr.x_end_m)
+        return (tr.x0_m + tr.x_end_m + tr.v_end_mps * (t - tr.t_end_s), y_end, 0.0, tr.v_end_mps, 0.0, 0.0)
+    xr, xd, xdd = (quintic.evaluate_scalar(b, t, r) for r in range(3))
+    y, yp, ypp = (quintic.evaluate_scalar(a, xr, r) for r in range(3))
+    v, acc, kappa = motion_along_path(x_dot_mps=xd, x_ddot_mps2=xdd, slope=yp, slope_dx_per_m=ypp)
+    steer = float(steer_from_curvature(kappa, wheelbase_m=tr.wheelbase_m))
+    return (tr.x0_m + xr, y, math.atan(yp), float(v), float(acc), steer)
+
+
+def test_motion_and_sample_are_their_written_out_formulas_bit_for_bit():
+    """``motion`` evaluates derivative coefficients cached per trajectory and ``sample`` the bicycle's
+    formulas in plain floats: every number is that of the array functions, on a plan's candidates and
+    on random trajectories with zero coefficients of either sign."""
+    plan = ArrowClusterPlanner(SMALL, VEH).plan(PlanRequest(MIDWAY, **_kwargs(TRAFFIC)))
+    trajectories = [_candidate_trajectory(plan, i) for i in range(0, plan.candidates.m.size, 5)]
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        a, b = rng.normal(size=6) * [1.0, 0.1, 1e-2, 1e-3, 1e-5, 1e-7], rng.normal(size=6) * [0.0, 20.0, 1.0, 0.3, 0.1, 0.01]
+        a[rng.integers(0, 6)], b[rng.integers(3, 6)] = -0.0, 0.0
+        trajectories.append(
+            QuinticTrajectory(
+                x0_m=rng.uniform(0.0, 100.0),
+                t0_s=rng.uniform(0.0, 30.0),
+                a=a,
+                b=b,
+                x_end_m=rng.uniform(10.0, 120.0),
+                t_end_s=rng.uniform(1.0, 6.0),
+                v_end_mps=rng.uniform(0.0, 30.0),
+                wheelbase_m=VEH.wheelbase_m,
+            )
+        )
+    for tr in trajectories:
+        t = np.concatenate([[-0.5, 0.0, tr.t_end_s], rng.uniform(0.0, tr.t_end_s + 2.0, 39)])
+        for times in (t, t.reshape(6, 7), float(t[4])):
+            for got, want in zip(tr.motion(times), _motion_written_out(tr, times), strict=True):
+                assert np.shape(got) == np.shape(want) and np.asarray(got).tobytes() == np.asarray(want).tobytes()
+        for ti in t[::3]:
+            s = tr.sample(ti)
+            got = (s.x_m, s.y_m, s.heading_rad, s.speed_mps, s.accel_mps2, s.steer_rad)
+            assert all(type(v) is float for v in got)
+            assert [v.hex() for v in got] == [float(v).hex() for v in _sample_written_out(tr, ti)]
+
+
+def _gap_conflict_written_out(dx, dy, v_av, v_obs, length_obs, width_obs, vehicle, cfg):
+    """``gap_conflict`` without its shortcut for no lateral overlap (the oracle)."""
+    overlap = np.abs(dy) < 0.5 * (vehicle.width_m + width_obs) + cfg.lateral_margin_m
+    ahead = dx >= 0
+    gap = np.where(ahead, dx - vehicle.length_m, -dx - length_obs)
+    return overlap & (gap < cfg.safety_gap_m + cfg.safety_time_gap_s * np.where(ahead, v_obs, v_av))
+
+
+@pytest.mark.parametrize("lateral_m", [0.0, 1.5, 3.5, 6.0])  # alongside, overlapping at times, never
+def test_gap_conflict_is_the_written_out_rule(lateral_m):
+    rng = np.random.default_rng(int(lateral_m * 10))
+    cfg = PlannerConfig()
+    dx = rng.uniform(-40.0, 40.0, (3, 60))
+    dy = lateral_m + rng.uniform(-1.0, 1.0, (3, 60))
+    v_av, v_obs = rng.uniform(0.0, 30.0, 60), rng.uniform(0.0, 30.0, (3, 60))
+    length, width = np.array([[4.5], [5.0], [12.0]]), np.array([[1.8], [2.0], [2.5]])
+    got = gap_conflict(
+        dx_m=dx, dy_m=dy, v_av_mps=v_av, v_obs_mps=v_obs, length_obs_m=length, width_obs_m=width, vehicle=VEH, cfg=cfg
+    )
+    want = _gap_conflict_written_out(dx, dy, v_av, v_obs, length, width, VEH, cfg)
+    assert got.shape == want.shape and np.array_equal(got, want)
 
 
 def test_infinite_x_limit_means_no_limit():

@@ -141,3 +141,36 @@ def test_candidates_as_columns_are_predicted_independently():
     assert both.speed_mps[0, -1, 1] < both.speed_mps[0, -1, 0] == 25.0
     with pytest.raises(ValueError, match="time axis"):
         predict([_nb(0, 0, 0, 1)], 1.0, model="idm_follower", ego=ego)
+
+
+def _braking_written_out(neighbours, t, brake):
+    """The constant-acceleration motion as first written (the oracle): the stopping time always."""
+    st = np.array([(o.state.x_m, o.state.y_m, o.state.heading_rad, o.state.speed_mps) for o in neighbours])
+    x0, y0, h, v0 = (st[:, i, None] for i in range(4))
+    a = np.asarray(brake, dtype=float)[:, None]
+    t_stop = np.where(a < 0, -v0 / np.where(a < 0, a, -1.0), np.inf)
+    tc = np.minimum(t, t_stop)
+    dist = v0 * tc + 0.5 * a * tc * tc
+    return x0 + np.cos(h) * dist, y0 + np.sin(h) * dist, np.maximum(v0 + a * tc, 0.0)
+
+
+@pytest.mark.parametrize("model", ["constant_acceleration", "idm_follower"])
+@pytest.mark.parametrize("braking", [False, True])
+def test_prediction_is_the_written_out_motion_bit_for_bit(model, braking):
+    """Nobody braking skips the stopping time (min(t, inf) is t): the same numbers either way."""
+    rng = np.random.default_rng(int(braking))
+    t = np.concatenate([[0.0, -0.0], rng.uniform(0.0, 8.0, 30)])
+    for _ in range(20):
+        accel = rng.uniform(0.0, 2.0, 4) * rng.choice([0.0, 1.0], 4)
+        if braking:
+            accel[rng.integers(0, 4)] = -rng.uniform(0.5, 9.0)
+        obs = [
+            _nb(rng.uniform(0, 200), rng.choice([0.0, -3.5]), rng.uniform(-0.02, 0.02), rng.uniform(0, 30), a=a)
+            for a in accel
+        ]
+        # idm_follower without the AV: constant velocity unless a vehicle brakes harder than an emergency
+        emergency = FollowerConfig().emergency_decel_mps2
+        brake = np.where(accel < -emergency, accel, 0.0) if model == "idm_follower" else accel
+        got = predict(obs, t, model=model)
+        for g, w in zip((got.x_m, got.y_m, got.speed_mps), _braking_written_out(obs, t, brake), strict=True):
+            assert g.shape == w.shape and g.tobytes() == w.tobytes()

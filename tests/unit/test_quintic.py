@@ -94,3 +94,38 @@ def test_minimum_jerk_lane_change_has_the_textbook_integrals():
 def test_scalar_evaluation_is_the_array_one_bit_for_bit(coeffs, s, order):
     """The control loop's per-step sample uses the plain-float Horner: the same number as numpy's."""
     assert quintic.evaluate_scalar(coeffs, s, order) == float(quintic.evaluate(np.array(coeffs), s, order))
+
+
+def _horner(c, s):
+    """Horner written out (the oracle): from zeros, ``out = out * s + c_j``, a new array each step."""
+    out = np.zeros(np.broadcast_shapes(c.shape[:-1], np.shape(s)))
+    for j in range(c.shape[-1] - 1, -1, -1):
+        out = out * s + c[..., j]
+    return out
+
+
+@pytest.mark.parametrize("order", [0, 1, 2, 3])
+@pytest.mark.parametrize("layout", ["one", "one_at_a_point", "batch", "rows"])
+def test_evaluate_is_the_written_out_horner_bit_for_bit(order, layout):
+    """``evaluate`` works in place and hands one polynomial's coefficients over as floats: every value
+    (signed zeros included) and the result's type are those of the written-out recurrence."""
+    rng = np.random.default_rng(order)
+    for trial in range(40):
+        shape = {"one": (6,), "one_at_a_point": (6,), "batch": (4, 3, 6), "rows": (2, 1, 6)}[layout]
+        c = rng.normal(size=shape) * rng.choice([1e-9, 1.0, 1e3], size=shape)
+        if trial % 3 == 0:  # zeros of either sign, the top coefficients among them
+            c[..., rng.integers(3, 6)] = 0.0
+            c[..., rng.integers(0, 6)] = -0.0
+        s = {
+            "one": rng.uniform(-5.0, 5.0, 50),
+            "one_at_a_point": float(rng.uniform(-5.0, 5.0)),
+            "batch": rng.uniform(-5.0, 5.0, (4, 3)),
+            "rows": rng.uniform(-5.0, 5.0, (2, 7)),
+        }[layout]
+        if layout == "one":
+            s[:3] = (0.0, -0.0, -1.0)
+        got = quintic.evaluate(c, s, order)
+        d = c @ quintic.derivative_matrix(order) if order else c
+        want = _horner(d[..., : 6 - order], s)
+        assert type(got) is type(want)
+        assert np.shape(got) == np.shape(want) and np.asarray(got).tobytes() == np.asarray(want).tobytes()
