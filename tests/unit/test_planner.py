@@ -732,7 +732,10 @@ def test_motion_and_sample_are_their_written_out_formulas_bit_for_bit():
     trajectories = [_candidate_trajectory(plan, i) for i in range(0, plan.candidates.m.size, 5)]
     rng = np.random.default_rng(3)
     for _ in range(30):
-        a, b = rng.normal(size=6) * [1.0, 0.1, 1e-2, 1e-3, 1e-5, 1e-7], rng.normal(size=6) * [0.0, 20.0, 1.0, 0.3, 0.1, 0.01]
+        a, b = (
+            rng.normal(size=6) * [1.0, 0.1, 1e-2, 1e-3, 1e-5, 1e-7],
+            rng.normal(size=6) * [0.0, 20.0, 1.0, 0.3, 0.1, 0.01],
+        )
         a[rng.integers(0, 6)], b[rng.integers(3, 6)] = -0.0, 0.0
         trajectories.append(
             QuinticTrajectory(
