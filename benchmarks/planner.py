@@ -14,24 +14,31 @@ heading (lateral motion: the general, slower prediction path); "rate" with the s
 check of the proposed method (``tracking.max_steer_rate_radps`` = 0.5 rad/s: the third derivative of y(x) and one more
 motion row). ``--before REV`` adds the "rate" timing of ``controller/planning/arrow_cluster.py`` as it was at git
 revision REV (that file only, run on this tree's other modules), in the same turns, after checking that it
-gives the same candidate table bit for bit.
+gives the same candidate table bit for bit, on the benchmark scene and on random scenes of several configurations
+(:func:`same_plans`), and times the lane change's per-call pieces (:func:`per_call_us`: ``is_safe``,
+``QuinticTrajectory.sample`` and ``motion``) in this tree and in REV's (a ``git archive`` of it, run in a
+subprocess), checking that they return the same values.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
+import json
 import math
 import os
 import statistics
 import subprocess
+import sys
+import tempfile
 import time
 import types
 from pathlib import Path
 
 import numpy as np
 
-from controller.config import PlannerConfig, VehicleConfig
+from controller.config import PlannerConfig, VehicleConfig, load_scenario
 from controller.domain.state import Neighbour, VehicleState
 from controller.planning.arrow_cluster import ArrowClusterPlanner, PlanRequest
 from tests.oracles.planner_reference import plan_reference
@@ -62,6 +69,136 @@ def scene(*, heading_rad: float = 0.0) -> tuple[VehicleState, list[Neighbour], d
     ]
     kwargs = dict(y_target_m=0.0, x_limit_m=180.0, obstacles=obstacles, desired_speed_mps=26.4)
     return start, obstacles, kwargs
+
+
+def _random_request(rng: np.random.Generator) -> PlanRequest:
+    """A start on either lane, up to 8 obstacles (some moving sideways, some braking hard, trucks among
+    them), a ramp end or none, a crossing rule, an end speed: the branches of the planner."""
+    start = VehicleState(
+        x_m=rng.uniform(0.0, 150.0),
+        y_m=rng.uniform(-3.5, 0.0),
+        heading_rad=rng.uniform(-0.12, 0.12),
+        speed_mps=0.0 if rng.random() < 0.1 else rng.uniform(5.0, 33.0),
+        accel_mps2=rng.uniform(-3.0, 3.0),
+        steer_rad=rng.uniform(-0.03, 0.03),
+    )
+    obstacles = []
+    for i in range(int(rng.integers(0, 9))):
+        lane = int(rng.integers(0, 2))
+        state = VehicleState(
+            x_m=rng.uniform(0.0, 250.0),
+            y_m=(-3.5 if lane == 0 else 0.0) + (0.0 if rng.random() < 0.8 else rng.uniform(-0.5, 0.5)),
+            heading_rad=0.0 if rng.random() < 0.7 else rng.uniform(-0.02, 0.02),
+            speed_mps=rng.uniform(0.0, 30.0),
+            accel_mps2=0.0 if rng.random() < 0.5 else rng.uniform(-7.0, 2.0),
+        )
+        size = [(4.5, 1.8), (5.0, 2.0), (12.0, 2.5)][int(rng.integers(0, 3))]
+        obstacles.append(Neighbour(f"o{i}", lane, state, length_m=size[0], width_m=size[1]))
+    return PlanRequest(
+        start,
+        y_target_m=0.0 if rng.random() < 0.9 else -3.5,
+        x_limit_m=float(rng.choice([math.inf, 180.0, start.x_m + rng.uniform(5.0, 120.0)])),
+        obstacles=obstacles,
+        desired_speed_mps=rng.uniform(15.0, 30.0),
+        t_now_s=rng.uniform(0.0, 30.0),
+        v_end_mps=rng.uniform(0.0, 30.0) if rng.random() < 0.5 else None,
+        clear_y_m=-0.75 if rng.random() < 0.4 else None,
+    )
+
+
+def same_plans(old: type[ArrowClusterPlanner], scenes: int, seed: int = 0) -> int:
+    """Asserts that ``old`` and this tree's planner return the same plans bit for bit (every column of the
+    candidate table, the coefficients, the choice, the reasons, the trajectory) on the benchmark scene
+    and ``scenes`` random ones, for configurations that take every path of the planner (float32 and
+    float64 samples, with and without the rate check, both end speeds, the three prediction models, no
+    lateral or longitudinal risk weight, no post horizon), scoring undrivable plans or not. Returns the
+    number of plans compared."""
+    base, vehicle = PlannerConfig(), VehicleConfig()
+    configs = [
+        (dataclasses.replace(base, risk_samples=50), 0.5, np.float32),
+        (base, math.inf, np.float32),
+        (dataclasses.replace(base, num_d=9, num_t=7), 0.5, np.float64),
+        (dataclasses.replace(base, xt_end_speed="free", num_d=8, num_t=9), 0.5, np.float32),
+        (dataclasses.replace(base, prediction="idm_follower"), 0.5, np.float32),
+        (dataclasses.replace(base, prediction="constant_acceleration", num_d=10, num_t=10), 0.02, np.float32),
+        (dataclasses.replace(base, p1=0.0, num_d=6, num_t=5), 0.1, np.float32),
+        (dataclasses.replace(base, p2=0.0, num_d=6, num_t=5), 0.1, np.float32),
+        (dataclasses.replace(base, post_horizon_s=0.0, num_d=6, num_t=5), 0.1, np.float32),
+    ]
+    rng = np.random.default_rng(seed)
+    start, _, kwargs = scene()
+    requests = [PlanRequest(start, **kwargs)] + [_random_request(rng) for _ in range(scenes)]
+
+    def same(a: object, b: object) -> bool:
+        return np.asarray(a).dtype == np.asarray(b).dtype and np.array_equal(a, b, equal_nan=True)  # type: ignore[arg-type]
+
+    count = 0
+    for cfg, rate, dtype in configs:
+        new_p = ArrowClusterPlanner(cfg, vehicle, sample_dtype=dtype, max_steer_rate_radps=rate)
+        old_p = old(cfg, vehicle, sample_dtype=dtype, max_steer_rate_radps=rate)
+        for i, request in enumerate(requests):
+            for score in (True, False):
+                a, b = new_p.plan(request, score_undrivable=score), old_p.plan(request, score_undrivable=score)
+                where = (cfg, rate, i, score)
+                assert (a.ok, a.chosen, a.reasons) == (b.ok, b.chosen, b.reasons), where
+                for name in (*b.candidates.COLUMNS, "yx_coeffs", "xt_coeffs"):
+                    assert same(getattr(a.candidates, name), getattr(b.candidates, name)), (name, *where)
+                if a.trajectory is not None and b.trajectory is not None:
+                    ta, tb = a.trajectory, b.trajectory
+                    assert same(ta.a, tb.a) and same(ta.b, tb.b), where
+                    assert (ta.x_end_m, ta.t_end_s, ta.v_end_mps) == (tb.x_end_m, tb.t_end_s, tb.v_end_mps), where
+                count += 1
+    return count
+
+
+def per_call_us(repeats: int) -> dict[str, tuple[float, str]]:
+    """Median microseconds per call of the lane change's per-step pieces (issue 14 item 7) and a digest
+    of what they return: ``is_safe`` (the replanning check, paper scenario's planner with its
+    ``idm_follower`` prediction) against the benchmark scene's three obstacles and against the FV alone,
+    ``QuinticTrajectory.sample`` within the manoeuvre and after it, ``motion`` at 60 times; on the
+    trajectory the paper scenario's planner chooses in the benchmark scene with the FV only."""
+    sc = load_scenario(ROOT / "scenarios" / "paper.toml", [])
+    planner = ArrowClusterPlanner(sc.planner, sc.vehicle, max_steer_rate_radps=sc.tracking.max_steer_rate_radps)
+    start, obstacles, kwargs = scene()
+    plan = planner.plan(PlanRequest(start, **(kwargs | {"obstacles": obstacles[:1]})))
+    tr = plan.trajectory
+    assert tr is not None
+    t = np.linspace(0.0, tr.t_end_s + 2.0, 60)
+    calls = {
+        "is_safe, 3 obstacles": lambda: planner.is_safe(tr, t_from_s=1.0, obstacles=obstacles),
+        "is_safe, the FV": lambda: planner.is_safe(tr, t_from_s=1.0, obstacles=obstacles[:1]),
+        "QuinticTrajectory.sample": lambda: tr.sample(1.3),
+        "QuinticTrajectory.sample after T": lambda: tr.sample(tr.t_end_s + 1.0),
+        "QuinticTrajectory.motion, 60 times": lambda: tr.motion(t),
+    }
+    out = {}
+    for name, call in calls.items():
+        for _ in range(200):
+            result = call()
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            call()
+            times.append(time.perf_counter() - t0)
+        exact = (
+            b"".join(np.asarray(r).tobytes() for r in result) if isinstance(result, tuple) else repr(result).encode()
+        )
+        out[name] = (statistics.median(times) * 1e6, hashlib.sha256(exact).hexdigest()[:12])
+    return out
+
+
+def per_call_at(rev: str, repeats: int) -> dict[str, tuple[float, str]]:
+    """:func:`per_call_us` on the tree of git revision ``rev`` (a ``git archive`` of it, in a subprocess
+    whose imports resolve to it)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "archive", rev], cwd=ROOT, check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+        code = f"import json, runpy; print(json.dumps(runpy.run_path({__file__!r})['per_call_us']({repeats})))"
+        env = os.environ | {"PYTHONPATH": tmp}
+        done = subprocess.run(
+            [sys.executable, "-c", code], cwd=tmp, env=env, check=True, capture_output=True, text=True
+        )
+    return {name: (float(us), digest) for name, (us, digest) in json.loads(done.stdout).items()}
 
 
 def _percentiles(samples: list[float]) -> tuple[float, float, float]:
@@ -188,6 +325,8 @@ def main() -> None:
     )
     ap.add_argument("--why", action="store_true", help="with --sweep: where the choice lies (first_plan_bound_stats)")
     ap.add_argument("--before", metavar="REV", help="also time the steering-rate planner of this git revision")
+    ap.add_argument("--check-scenes", type=int, default=100, help="with --before: random scenes compared (same_plans)")
+    ap.add_argument("--call-repeats", type=int, default=3000, help="timed calls of each per-call piece (per_call_us)")
     args = ap.parse_args()
     if args.sweep:
         stats = first_plan_stats(args.sweep) | (first_plan_bound_stats(args.sweep) if args.why else {})
@@ -219,6 +358,7 @@ def main() -> None:
         )
         for name in b.COLUMNS:
             assert np.array_equal(getattr(a, name), getattr(b, name)), (n, name)
+    compared = same_plans(old, args.check_scenes) if old else 0
     vec: dict[int, list[float]] = {n: [] for n in SIZES}
     vec_tilted: dict[int, list[float]] = {n: [] for n in SIZES}
     vec_rated: dict[int, list[float]] = {n: [] for n in SIZES}
@@ -276,6 +416,12 @@ def main() -> None:
         f"{loop20 / med20:.0f}x faster than the per-candidate loop ({loop20 * 1e3:.1f} ms); "
         f"with the steering-rate check {rate20 * 1e3:.3f} ms"
     )
+    print(f"{'cluster':>8} {'configuration':>14} | {'p10 ms':>7} {'median':>7} {'p90':>7}")
+    for n in SIZES:
+        for label, times in (("no rate", vec), ("tilted", vec_tilted), ("rate", vec_rated), (args.before, vec_before)):
+            if times[n]:
+                p10, med, p90 = _percentiles(times[n])
+                print(f"{n:>3}x{n:<4} {label:>14} | {p10 * 1e3:>7.3f} {med * 1e3:>7.3f} {p90 * 1e3:>7.3f}")
     for n in before:
         old_med = _percentiles(vec_before[n])[1]
         new_med = _percentiles(vec_rated[n])[1]
@@ -283,6 +429,18 @@ def main() -> None:
             f"{n}x{n} with the steering-rate check: {new_med * 1e3:.3f} ms against {old_med * 1e3:.3f} ms at "
             f"{args.before} in the same run (ratio {new_med / old_med:.3f})"
         )
+    if args.before:
+        print(f"{compared} plans identical bit for bit to {args.before}'s (same_plans)")
+    now_calls = per_call_us(args.call_repeats)
+    then_calls = per_call_at(args.before, args.call_repeats) if args.before else {}
+    print(f"{'per call':>36} | {'us':>7}" + (f" | {args.before:>9} us {'ratio':>6}" if then_calls else ""))
+    for name, (us, digest) in now_calls.items():
+        line = f"{name:>36} | {us:>7.1f}"
+        if name in then_calls:
+            then_us, then_digest = then_calls[name]
+            assert digest == then_digest, (name, "returns something else than at", args.before)
+            line += f" | {then_us:>12.1f} {us / then_us:>6.3f}"
+        print(line)
 
 
 if __name__ == "__main__":
