@@ -278,7 +278,7 @@ class ArrowClusterPlanner:
 
         # --- buffers, sample layout (k, m, n) = (k, candidate). Buffers that are dead by the time
         # the next stage starts are reused (the working set stays near the L2 cache size):
-        # pow (u powers) -> mot (motion) -> dx (obstacles), y_mk (y per m) -> q, r, t -> -t_gap v,
+        # pow (u powers) -> mot (motion) -> dx (obstacles), y_rmk (y per order and m) -> q, r, t -> -t_gap v,
         # kin (x', x'', y', y'') -> dy (obstacles).
         C = M * N
         E = K * C
