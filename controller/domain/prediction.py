@@ -44,6 +44,7 @@ from controller.config import FollowerConfig
 from controller.domain.state import Neighbour
 
 MODELS = ("constant_velocity", "constant_acceleration", "idm_follower")
+_DEFAULT_FOLLOWER = FollowerConfig()  # frozen: built once, not on every prediction
 MAX_SUBSTEP_S = 0.1  # the IDM followers are integrated in steps of at most this (the simulation's step)
 
 
@@ -111,7 +112,7 @@ def predict(
         ],
         dtype=float,
     ).reshape(n, 7)
-    f = follower or FollowerConfig()
+    f = follower or _DEFAULT_FOLLOWER
     if model == "idm_follower" and ego is not None and n > 0:
         return _idm_followers(st, t, ego, f)
     x0, y0, h, v0, a = st[:, :5].T.reshape((5, n) + (1,) * t.ndim)  # per obstacle, broadcast over time
@@ -119,8 +120,11 @@ def predict(
         a = np.where(a < -f.emergency_decel_mps2, a, 0.0)
     if model != "constant_velocity":
         # time until a braking vehicle stops (inf when it does not brake)
-        t_stop = np.where(a < 0, -v0 / np.where(a < 0, a, -1.0), np.inf)
-        tc = np.minimum(t, t_stop)
+        brakes = a < 0
+        if brakes.any():
+            tc = np.minimum(t, np.where(brakes, -v0 / np.where(brakes, a, -1.0), np.inf))
+        else:  # nobody brakes: min(t, inf) is t
+            tc = t
         dist = v0 * tc + 0.5 * a * tc * tc
         speed = np.maximum(v0 + a * tc, 0.0)
         vx, vy = np.cos(h), np.sin(h)  # displacement = distance along the heading
