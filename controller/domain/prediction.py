@@ -34,7 +34,7 @@ Times are relative to the moment of the neighbours' states.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,21 +96,7 @@ def predict(
         raise ValueError(f"unknown prediction model {model!r} (known: {', '.join(MODELS)})")
     t = np.asarray(times_s, dtype=float)
     n = len(neighbours)
-    st = np.array(
-        [
-            (
-                o.state.x_m,
-                o.state.y_m,
-                o.state.heading_rad,
-                o.state.speed_mps,
-                o.state.accel_mps2,
-                o.length_m,
-                o.width_m,
-            )
-            for o in neighbours
-        ],
-        dtype=float,
-    ).reshape(n, 7)
+    st = _states(neighbours)
     f = follower or FollowerConfig()
     if model == "idm_follower" and ego is not None and n > 0:
         return _idm_followers(st, t, ego, f)
@@ -133,8 +119,61 @@ def predict(
     )
 
 
+def predict_blocks(
+    neighbours: Sequence[Neighbour],
+    times_s: ArrayLike,
+    *,
+    model: str,
+    ego: EgoMotion,
+    follower: FollowerConfig | None = None,
+    rows: int = 10,
+) -> Iterator[tuple[slice, Prediction]]:
+    """:func:`predict`'s arrays with ``ego``, by consecutive blocks of at most ``rows`` time rows (the
+    times' first axis): each block, with its slice of that axis, as soon as it is known, so a caller
+    that has what it needs stops early and the rest is never integrated. Bit for bit the slices of
+    :func:`predict`'s arrays (``idm_follower`` integrates row after row either way; the other
+    models come as one block)."""
+    t = np.asarray(times_s, dtype=float)
+    if model != "idm_follower" or not neighbours:
+        yield slice(0, t.shape[0] if t.ndim else 1), predict(neighbours, t, model=model, ego=ego, follower=follower)
+        return
+    yield from _idm_follower_blocks(_states(neighbours), t, ego, follower or FollowerConfig(), rows)
+
+
+def _states(neighbours: Sequence[Neighbour]) -> NDArray[np.float64]:
+    """Per neighbour: x, y, heading, speed, acceleration, length, width."""
+    return np.array(
+        [
+            (
+                o.state.x_m,
+                o.state.y_m,
+                o.state.heading_rad,
+                o.state.speed_mps,
+                o.state.accel_mps2,
+                o.length_m,
+                o.width_m,
+            )
+            for o in neighbours
+        ],
+        dtype=float,
+    ).reshape(len(neighbours), 7)
+
+
 def _idm_followers(st: NDArray[np.float64], t: NDArray[np.float64], ego: EgoMotion, f: FollowerConfig) -> Prediction:
     """Integrate every neighbour as an IDM driver that follows the AV once it is in its lane."""
+    ((_, pred),) = _idm_follower_blocks(st, t, ego, f, rows=max(1, t.shape[0] if t.ndim else 1))
+    return pred
+
+
+def _idm_follower_blocks(
+    st: NDArray[np.float64], t: NDArray[np.float64], ego: EgoMotion, f: FollowerConfig, rows: int
+) -> Iterator[tuple[slice, Prediction]]:
+    """:func:`_idm_followers` by blocks of ``rows`` time rows (:func:`predict_blocks`).
+
+    The same operations on the same values as the plain loop it replaced (tests/oracles/
+    idm_follower_reference.py, bit for bit): what depends on the AV's motion alone (its position
+    relative to each neighbour's start) is evaluated for every row at once, and what does not
+    change (a neighbour's own braking, its limits) once."""
     arrays = [np.asarray(a, dtype=float) for a in (ego.x_m, ego.y_m, ego.speed_mps)]
     if t.ndim == 0 or any(0 < a.ndim < t.ndim for a in arrays):
         raise ValueError("idm_follower: the times need a time axis, and the ego motion the times' axes first")
@@ -149,46 +188,65 @@ def _idm_followers(st: NDArray[np.float64], t: NDArray[np.float64], ego: EgoMoti
     # its own emergency braking goes on, to a stop; not a follower's (behind the AV at the
     # start): that it stops braking is the cautious assumption about a vehicle behind
     brake = np.where((a0 < -f.emergency_decel_mps2) & (ex[0] - rear0 <= 0.0), a0, 0.0)
+    braking = brake < 0.0
+    own = brake / f.accel_mps2 if braking.any() else None  # its braking as IDM's term, when any brakes
+    lowest = np.minimum(-f.max_decel_mps2, brake)
     cos_h, sin_h = np.cos(h), np.sin(h)
     inv_v2 = 1.0 / np.maximum(v0, 0.1) ** 2  # it wants the speed it has
     half_delta = 0.5 * f.delta
     c_dv = 1.0 / (2.0 * math.sqrt(f.accel_mps2 * f.comfort_decel_mps2))
+    # a row's first substep starts from the previous row's ego state (the first row's: its own)
+    rel_x = ex[:, None] - rear0  # (rows, n, ...): the AV's rear against each neighbour's start
+    rel_y = ey[:, None] - y0
     s = np.zeros((n,) + shape[1:])  # distance driven along its heading
     v = np.broadcast_to(v0, s.shape).copy()
     entered = np.full(s.shape, math.inf)  # since when the AV has been in its lane ahead of it
-    out_s, out_v = np.empty((n,) + shape), np.empty((n,) + shape)
-    t_prev, e_prev = np.zeros(shape[1:]), (ex[0], ey[0], ev[0])  # the AV holds its first state until t[0]
-    for k in range(shape[0]):
-        span = tt[k] - t_prev
-        subs = max(1, math.ceil(float(span.max(initial=0.0)) / MAX_SUBSTEP_S - 1e-9))
-        dt = span / subs
-        for j in range(subs):  # explicit: each substep from the states at its start
-            w = j / subs
-            t_now = t_prev + w * span
-            if j == 0:
-                x_av, y_av, v_av = e_prev
-            else:
-                x_av, y_av, v_av = (p + w * (c - p) for p, c in zip(e_prev, (ex[k], ey[k], ev[k]), strict=True))
-            gap = x_av - rear0 - s * cos_h  # the AV's rear to the neighbour's front
-            inside = (np.abs(y_av - y0 - s * sin_h) < f.reacts_within_m) & (gap > 0.0)
-            np.minimum(entered, t_now, out=entered)
-            entered[~inside] = math.inf
-            acc = np.where(brake < 0.0, brake / f.accel_mps2, 1.0 - (v * v * inv_v2) ** half_delta)
-            reacting = t_now - entered >= f.reaction_s - 1e-9
-            if reacting.any():
-                s_star = f.min_gap_m + np.maximum(0.0, v * (f.time_headway_s + (v - v_av) * c_dv))
-                acc -= reacting * (s_star / np.maximum(gap, 0.1)) ** 2
-            acc = np.clip(f.accel_mps2 * acc, np.minimum(-f.max_decel_mps2, brake), f.accel_mps2)
-            v_new = np.maximum(v + acc * dt, 0.0)
-            s += 0.5 * (v + v_new) * dt
-            v = v_new
-        out_s[:, k], out_v[:, k] = s, v
-        t_prev, e_prev = tt[k], (ex[k], ey[k], ev[k])
-    x0, y0, h = (st[:, i].reshape((n,) + (1,) * ndim) for i in range(3))
-    return Prediction(
-        x_m=x0 + out_s * np.cos(h),
-        y_m=y0 + out_s * np.sin(h),
-        speed_mps=out_v,
-        length_m=st[:, 5].copy(),
-        width_m=st[:, 6].copy(),
-    )
+    x_start, y_start, h_out = (st[:, i].reshape((n,) + (1,) * ndim) for i in range(3))  # against a block's rows
+    cos_out, sin_out = np.cos(h_out), np.sin(h_out)
+    t_prev = np.zeros(shape[1:])
+    for k0 in range(0, shape[0], rows):
+        k1 = min(k0 + rows, shape[0])
+        out_s, out_v = np.empty((n, k1 - k0) + shape[1:]), np.empty((n, k1 - k0) + shape[1:])
+        for k in range(k0, k1):
+            p = max(k - 1, 0)
+            span = tt[k] - t_prev
+            subs = max(1, math.ceil(float(span.max(initial=0.0)) / MAX_SUBSTEP_S - 1e-9))
+            dt = span / subs
+            for j in range(subs):  # explicit: each substep from the states at its start
+                w = j / subs
+                t_now = t_prev + w * span
+                if j == 0:
+                    dx, dy, v_av = rel_x[p], rel_y[p], ev[p]
+                else:
+                    x_av, y_av, v_av = (q + w * (c - q) for q, c in ((ex[p], ex[k]), (ey[p], ey[k]), (ev[p], ev[k])))
+                    dx, dy = x_av - rear0, y_av - y0
+                gap = dx - s * cos_h  # the AV's rear to the neighbour's front
+                inside = np.abs(dy - s * sin_h) < f.reacts_within_m
+                inside &= gap > 0.0
+                np.minimum(entered, t_now, out=entered)
+                np.copyto(entered, math.inf, where=~inside)
+                acc = 1.0 - (v * v * inv_v2) ** half_delta
+                if own is not None:
+                    acc = np.where(braking, own, acc)
+                reacting = t_now - entered >= f.reaction_s - 1e-9
+                if reacting.any():
+                    s_star = f.min_gap_m + np.maximum(0.0, v * (f.time_headway_s + (v - v_av) * c_dv))
+                    acc -= reacting * (s_star / np.maximum(gap, 0.1)) ** 2
+                acc *= f.accel_mps2
+                np.maximum(acc, lowest, out=acc)  # np.clip's order: the lower bound, then the upper
+                np.minimum(acc, f.accel_mps2, out=acc)
+                v_new = np.maximum(v + acc * dt, 0.0)
+                s += 0.5 * (v + v_new) * dt
+                v = v_new
+            out_s[:, k - k0], out_v[:, k - k0] = s, v
+            t_prev = tt[k]
+        yield (
+            slice(k0, k1),
+            Prediction(
+                x_m=x_start + out_s * cos_out,
+                y_m=y_start + out_s * sin_out,
+                speed_mps=out_v,
+                length_m=st[:, 5].copy(),
+                width_m=st[:, 6].copy(),
+            ),
+        )

@@ -38,7 +38,7 @@ from controller.config import FollowerConfig, Scenario
 from controller.domain import bicycle
 from controller.domain.footprint import footprint
 from controller.domain.idm import idm_interaction_accel
-from controller.domain.prediction import EgoMotion, predict
+from controller.domain.prediction import EgoMotion, predict_blocks
 from controller.domain.road import RoadGeometry
 from controller.domain.state import Command, Lane, Neighbour, Phase, Snapshot, VehicleState, body_centre
 from controller.domain.tracking import tracking_error
@@ -545,13 +545,21 @@ class ProposedMethod(Method):
         ``driver``: another driver than ``planner.follower``)?"""
         p, veh = self.sc.planner, self.sc.vehicle
         ego = EgoMotion(x_m=x, y_m=y, speed_mps=v, length_m=veh.length_m)
-        pred = predict(followers, t, model=p.prediction, ego=ego, follower=driver or p.follower)
-        width, length = pred.width_m[:, None, None], pred.length_m[:, None, None]
-        overlap = np.abs(y - pred.y_m) < 0.5 * (veh.width_m + width) + p.lateral_margin_m
-        av_ahead = x >= pred.x_m
-        gap = np.where(av_ahead, x - veh.length_m - pred.x_m, pred.x_m - length - x)
-        need = p.safety_gap_m + p.safety_time_gap_s * np.where(av_ahead, pred.speed_mps, v)
-        return np.asarray((overlap & (gap < need)).any(axis=(0, 1)))
+        conflict = np.zeros(np.shape(x)[1], dtype=bool)
+        # a block of times at a time: once every column has a conflict, the rest of the prediction
+        # cannot change the answer and is not integrated (most searches that fail, fail early on)
+        blocks = predict_blocks(followers, t, model=p.prediction, ego=ego, follower=driver or p.follower)
+        for rows, pred in blocks:
+            xs, ys, vs = x[rows], y[rows], v[rows]
+            width, length = pred.width_m[:, None, None], pred.length_m[:, None, None]
+            overlap = np.abs(ys - pred.y_m) < 0.5 * (veh.width_m + width) + p.lateral_margin_m
+            av_ahead = xs >= pred.x_m
+            gap = np.where(av_ahead, xs - veh.length_m - pred.x_m, pred.x_m - length - xs)
+            need = p.safety_gap_m + p.safety_time_gap_s * np.where(av_ahead, pred.speed_mps, vs)
+            conflict |= (overlap & (gap < need)).any(axis=(0, 1))
+            if conflict.all():
+                break
+        return conflict
 
     def _followers_keep_gap(self, tr: QuinticTrajectory, elapsed: float, followers: list[Neighbour]) -> bool:
         """The rest of ``tr`` after ``elapsed`` against the predicted ``followers`` (:meth:`_settle_s`)."""
@@ -596,7 +604,8 @@ class ProposedMethod(Method):
             after = t[:, None] > T
             xr = np.where(after, x_end + tr.v_end_mps * (t[:, None] - T), xr)
             v = np.where(after, tr.v_end_mps, v)
-            ok &= ~self._follower_conflicts(t, c.x0_m + xr, y, v, followers)
+            on_road = np.flatnonzero(ok)  # each column's check is its own: only those still in question
+            ok[on_road] = ~self._follower_conflicts(t, c.x0_m + xr[:, on_road], y[:, on_road], v[:, on_road], followers)
         first = np.flatnonzero(ok)
         if not first.size:
             return dataclasses.replace(plan, ok=False, chosen=None, trajectory=None)
