@@ -599,7 +599,7 @@ class ProposedMethod(Method):
         past_end = c.x0_m + xr > self.road.ramp_length_m
         lo = np.where(past_end, main.centre_y_m - spare, low.centre_y_m - 0.5 * (low.width_m - width))
         hi = np.where(past_end, main.centre_y_m + spare, high.centre_y_m + 0.5 * (high.width_m - width))
-        ok = ((y >= lo) & (y <= hi)).all(axis=0)
+        ok = np.asarray(((y >= lo) & (y <= hi)).all(axis=0))
         if followers and ok.any():
             after = t[:, None] > T
             xr = np.where(after, x_end + tr.v_end_mps * (t[:, None] - T), xr)
