@@ -70,6 +70,15 @@ class ReferenceLine:
         self._n = np.stack((-np.sin(vtheta), np.cos(vtheta)), axis=1) / np.cos(half)[:, None]
         self._straight = np.all(self._n[:-1] == self._n[1:], axis=1)  # the map is exact arithmetic there
         self._kappa = (half[:-1] + half[1:]) / self._len  # each vertex's turn shared by its two segments
+        # the same numbers as Python floats for _on_segment, which runs per vehicle and step: reading
+        # numpy's elements one at a time costs more than its arithmetic
+        self._vertex = [(float(x), float(y), float(st)) for (x, y), st in zip(p, self._s, strict=True)]
+        self._segment = [
+            (float(tx), float(ty), float(length), bool(straight), int(a), float(nx), float(ny))
+            for (tx, ty), length, straight, a, (nx, ny) in zip(
+                self._t, self._len, self._straight, self._anchor, self._n[:-1], strict=True
+            )
+        ]
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, ReferenceLine) and self.points == other.points
@@ -115,11 +124,13 @@ class ReferenceLine:
     def to_lane(self, x_m: float, y_m: float, heading_rad: float = 0.0) -> LanePoint:
         """The lane coordinates of the world pose (x, y, heading): of the segments whose
         band (between its two vertex normals) holds the point, the one it is nearest."""
-        best: tuple[float, float, int] | None = None  # (s, d, segment)
-        for i in self._by_distance(x_m, y_m):
-            got = self._on_segment(int(i), x_m, y_m)
-            if got is not None and (best is None or abs(got[1]) < abs(best[1])):
-                best = (got[0], got[1], int(i))
+        held = [(got[0], got[1], i) for i in range(len(self._len)) if (got := self._on_segment(i, x_m, y_m))]
+        least = min((abs(d) for _, d, _ in held), default=math.inf)
+        nearest = [h for h in held if abs(h[1]) == least]
+        best: tuple[float, float, int] | None = nearest[0] if len(nearest) == 1 else None  # (s, d, segment)
+        if len(nearest) > 1:  # a tie: the segment nearest the point (the distances' order is costly)
+            rank = {int(i): r for r, i in enumerate(self._by_distance(x_m, y_m))}
+            best = min(nearest, key=lambda h: rank[h[2]])
         if best is None:  # a point in no band (behind a sharp inner corner): the nearest segment
             i = int(self._by_distance(x_m, y_m)[0])
             s, d = self._on_segment(i, x_m, y_m, clamp=True) or (0.0, 0.0)
@@ -136,17 +147,15 @@ class ReferenceLine:
 
     def _on_segment(self, i: int, x_m: float, y_m: float, *, clamp: bool = False) -> tuple[float, float] | None:
         """(s, d) if the point lies in segment i's band (the end segments extend for ever)."""
-        x0, y0 = float(self._p[i, 0]), float(self._p[i, 1])
-        tx, ty = float(self._t[i, 0]), float(self._t[i, 1])
-        length = float(self._len[i])
+        x0, y0, s_i = self._vertex[i]
+        tx, ty, length, straight, a, nx, ny = self._segment[i]
         rx, ry = x_m - x0, y_m - y0
-        if self._straight[i]:
-            a = int(self._anchor[i])
-            rx, ry = x_m - float(self._p[a, 0]), y_m - float(self._p[a, 1])
-            nx, ny = float(self._n[i, 0]), float(self._n[i, 1])
-            s = float(self._s[a]) + (rx * tx + ry * ty)
+        if straight:
+            xa, ya, s_a = self._vertex[a]
+            rx, ry = x_m - xa, y_m - ya
+            s = s_a + (rx * tx + ry * ty)
             d = (rx * nx + ry * ny) / (nx * nx + ny * ny)  # exact when the line runs along an axis
-            u = (s - float(self._s[i])) / length
+            u = (s - s_i) / length
         else:
             a, b = self._n[i], self._n[i + 1] - self._n[i]
             ex, ey = length * tx, length * ty

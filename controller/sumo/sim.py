@@ -132,6 +132,9 @@ class Sim:
         self._lane_of: dict[str, Lane] = {}
         self._length: dict[str, float] = {}
         self._width: dict[str, float] = {}
+        # this step's neighbours by id, with what SUMO reported: a fleet's AVs read the same vehicle
+        # in each of their ranges, and its conversion to lane coordinates is the same every time
+        self._read: dict[str, tuple[tuple[Any, ...], Neighbour]] = {}
         # (lane, first edge) -> id of the route from that edge to the road end
         # SUMO's distance along its lanes is the distance driven (up to lateral moves) only on
         # straight lanes of their geometric length: elsewhere the AV's speed is handed to SUMO
@@ -311,6 +314,7 @@ class Sim:
                 f"SUMO step failed at t={self.time_s:.2f} s: {sumo_errors(self.outputs.log) or exc}"
             ) from None
         self.time_s = float(self.k.simulation.getTime())
+        self._read.clear()
 
     def run_until(self, t_s: float) -> None:
         while self.time_s < t_s - 1e-9:
@@ -480,6 +484,10 @@ class Sim:
     # -- reading and moving -----------------------------------------------------------
     def _neighbour(self, vid: str, vals: dict[int, Any]) -> Neighbour:
         c = self._c
+        reported = tuple(vals[v] for v in self._vars)
+        known = self._read.get(vid)
+        if known is not None and known[0] == reported:
+            return known[1]
         vtype = vals[c.VAR_TYPE]
         if vtype not in self._length:
             self._length[vtype] = float(self.k.vehicletype.getLength(vtype))
@@ -495,13 +503,15 @@ class Sim:
             speed_mps=float(vals[c.VAR_SPEED]),
             accel_mps2=float(vals[c.VAR_ACCELERATION]),
         )
-        return Neighbour(
+        nb = Neighbour(
             vid=vid,
             lane=self._lane_of.get(lane_id, Lane.OTHER),
             state=st,
             length_m=self._length[vtype],
             width_m=self._width[vtype],
         )
+        self._read[vid] = (reported, nb)
+        return nb
 
     def read(self, vid: str) -> Neighbour | None:
         """Subscribed state of ``vid`` after the last step (None once it has left)."""
