@@ -18,15 +18,19 @@ AVs it drives.
    short cluster, which can be driven from a stop) with the traffic stage in passes of
    ``OBSTACLE_CHUNK`` obstacles against all at once, and the same plan with the main lane queued
    beside the AV (it fails on traffic) as the method asks it (stopped after the first pass that
-   leaves no candidate) against every pass.
+   leaves no candidate) against every pass; the ``idm_follower`` prediction of a merge's follower
+   check against the plain integration it replaced (``tests/oracles/idm_follower_reference.py``),
+   and a vehicle's lane coordinates against every segment ordered by distance
+   (``tests/oracles/frenet_reference.py``).
 
 Parts 1 and 2 run on this tree and, side by side in the same invocation, on ``--before`` (a git
-revision, default fd5d047: main before the gap rollouts' and the waiting AVs' changes; ``none`` to
-skip): that tree is extracted with ``git archive`` and this script runs there in a subprocess
-(``--measure``), one seed at a time between this tree's runs, so both meet the same machine load.
+revision, default 0d2868e: the tree before the exact savings of docs/performance.md, "Exact savings
+in the follower check and the snapshot"; ``none`` to skip): that tree is extracted with
+``git archive`` and this script runs there in a subprocess (``--measure``), one seed at a time
+between this tree's runs, so both meet the same machine load.
 Part 2 also gives the median over the steps with at least ``FLEET_TARGET_AVS`` AVs acting.
 
-    .venv/bin/python -m benchmarks.fleet [--seeds 0 1 2] [--method proposed] [--before fd5d047]
+    .venv/bin/python -m benchmarks.fleet [--seeds 0 1 2] [--method proposed] [--before 0d2868e]
 """
 
 from __future__ import annotations
@@ -47,10 +51,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from controller.config import load_scenario
 from controller.domain.bicycle import motion_along_path
+from controller.domain.prediction import EgoMotion, predict
 from controller.domain.state import Lane, Neighbour, VehicleState
 from controller.methods.proposed import ProposedMethod
 from controller.planning import arrow_cluster, quintic
@@ -173,7 +179,7 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
         finally:
             arrow_cluster.OBSTACLE_CHUNK = chunk
 
-    from tests.oracles import gap_reference  # here: --measure runs this script on trees without it
+    from tests.oracles import gap_reference  # here: --measure runs this script on trees without them
 
     rules = GapRules.from_scenario(sc, road_for(sc))
     cars = [Car(f"m{i}", 100.0 + 30.0 * i, 20.0, 4.5, 0.1, sc.road.speed_limit_mps) for i in range(5)]
@@ -181,7 +187,43 @@ def per_call(repeats: int = 300) -> list[tuple[str, float, float]]:
     def gaps(rollouts: Callable[..., object], x: float, v: float) -> Callable[[], object]:
         return lambda: rollouts(rules, x_m=x, speed_mps=v, ramp_leader=None, main=cars)
 
+    from tests.oracles.frenet_reference import by_distance_order
+    from tests.oracles.idm_follower_reference import full_follower_check, idm_followers
+
+    # a merge's follower check: 3 main-lane vehicles behind the AV, 150 times, 300 candidates
+    t = np.arange(150) * 0.1
+    x = 150.0 + np.linspace(5.0, 15.0, 300) * t[:, None]
+    u = np.clip(t[:, None] / np.linspace(3.0, 8.0, 300), 0.0, 1.0)
+    y = road.ramp_lane_y_m + (road.main_lane_y_m - road.ramp_lane_y_m) * u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+    ego = EgoMotion(x_m=x, y_m=y, speed_mps=np.gradient(x, t, axis=0), length_m=sc.vehicle.length_m)
+    behind = main_lane[5:8]
+    states = np.array([[n.state.x_m, n.state.y_m, 0.0, n.state.speed_mps, 0.0, n.length_m, n.width_m] for n in behind])
+    frame = road.frame
+    # the same check where every candidate conflicts early: two vehicles close behind the AV
+    close = [
+        dataclasses.replace(v, state=dataclasses.replace(v.state, x_m=x0, speed_mps=20.0))
+        for v, x0 in zip(main_lane[:2], (140.0, 128.0), strict=True)
+    ]
+    method = ProposedMethod(sc, road)
+    method.start(VehicleState(x_m=150.0, y_m=road.ramp_lane_y_m, heading_rad=0.0, speed_mps=10.0))
+    motion = (t, x, y, np.asarray(ego.speed_mps))
+    assert method._follower_conflicts(*motion, close).all()
     return [
+        (
+            "follower check, 2 close followers, 150 times x 300 candidates: stops once all conflict",
+            _median_us(lambda: method._follower_conflicts(*motion, close), 30),
+            _median_us(lambda: full_follower_check(method, *motion, close), 30),
+        ),
+        (
+            "idm_follower prediction, 3 followers, 150 times x 300 candidates (by blocks, hoisted)",
+            _median_us(lambda: predict(behind, t, model="idm_follower", ego=ego, follower=sc.planner.follower), 30),
+            _median_us(lambda: idm_followers(states, t, ego, sc.planner.follower), 30),
+        ),
+        (
+            "lane coordinates of a vehicle (ReferenceLine.to_lane) vs every segment by distance",
+            _median_us(lambda: frame.to_lane(120.0, 1.0, 0.0), repeats),
+            _median_us(lambda: by_distance_order(frame, 120.0, 1.0, 0.0), repeats),
+        ),
         (
             "gap rollouts, 6 gaps, AV at 60 m, 18 m/s",
             _median_us(gaps(evaluate_gaps, 60.0, 18.0), 30),
@@ -272,7 +314,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--method", default="proposed")
-    ap.add_argument("--before", default="fd5d047", help="git revision measured side by side ('none': skip)")
+    ap.add_argument("--before", default="0d2868e", help="git revision measured side by side ('none': skip)")
     ap.add_argument("--skip-dense", action="store_true", help="leave out part 2 (the dense fleet)")
     ap.add_argument("--measure", choices=["side", "dense"], help=argparse.SUPPRESS)  # one part, as JSON
     args = ap.parse_args()

@@ -1,18 +1,20 @@
 """The ``idm_follower`` prediction as it was integrated before it was sped up: the oracle of
 :func:`controller.domain.prediction._idm_followers` (docs/performance.md, "Fleets"), which must give
-the same arrays bit for bit (tests/unit/test_prediction_fast.py). Each substep from the states at
-its start, every operation on the full (neighbours, *times[1:]) arrays.
+the same arrays bit for bit (tests/unit/test_prediction_blocks.py). Each substep from the states at
+its start, every operation on the full (neighbours, *times[1:]) arrays. And the proposed method's
+follower check on it as it was, over every time (no early stop).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from controller.config import FollowerConfig
-from controller.domain.prediction import MAX_SUBSTEP_S, EgoMotion, Prediction
+from controller.domain.prediction import MAX_SUBSTEP_S, EgoMotion, Prediction, predict
 
 
 def idm_followers(st: NDArray[np.float64], t: NDArray[np.float64], ego: EgoMotion, f: FollowerConfig) -> Prediction:
@@ -74,3 +76,17 @@ def idm_followers(st: NDArray[np.float64], t: NDArray[np.float64], ego: EgoMotio
         length_m=st[:, 5].copy(),
         width_m=st[:, 6].copy(),
     )
+
+
+def full_follower_check(method: Any, t: Any, x: Any, y: Any, v: Any, followers: Any) -> np.ndarray:
+    """``ProposedMethod._follower_conflicts`` as it was: the whole prediction, then the planner's gap
+    rule at every time (no early stop)."""
+    p, veh = method.sc.planner, method.sc.vehicle
+    ego = EgoMotion(x_m=x, y_m=y, speed_mps=v, length_m=veh.length_m)
+    pred = predict(followers, t, model=p.prediction, ego=ego, follower=p.follower)
+    width, length = pred.width_m[:, None, None], pred.length_m[:, None, None]
+    overlap = np.abs(y - pred.y_m) < 0.5 * (veh.width_m + width) + p.lateral_margin_m
+    av_ahead = x >= pred.x_m
+    gap = np.where(av_ahead, x - veh.length_m - pred.x_m, pred.x_m - length - x)
+    need = p.safety_gap_m + p.safety_time_gap_s * np.where(av_ahead, pred.speed_mps, v)
+    return np.asarray((overlap & (gap < need)).any(axis=(0, 1)))

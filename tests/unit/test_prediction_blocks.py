@@ -9,7 +9,7 @@ from controller.config import FollowerConfig
 from controller.domain.prediction import EgoMotion, predict, predict_blocks
 from controller.domain.state import Lane, Neighbour, VehicleState
 from controller.methods.proposed import ProposedMethod
-from tests.oracles.idm_follower_reference import idm_followers
+from tests.oracles.idm_follower_reference import full_follower_check, idm_followers
 
 FIELDS = ("x_m", "y_m", "speed_mps", "length_m", "width_m")
 
@@ -99,19 +99,6 @@ def test_the_scenes_exercise_every_branch():
     assert min(reacting, braking, steady) >= 10, (reacting, braking, steady)
 
 
-def _full_check(method: ProposedMethod, t, x, y, v, followers) -> np.ndarray:
-    """The follower check as it was: the whole prediction, then the planner's gap rule everywhere."""
-    p, veh = method.sc.planner, method.sc.vehicle
-    ego = EgoMotion(x_m=x, y_m=y, speed_mps=v, length_m=veh.length_m)
-    pred = predict(followers, t, model=p.prediction, ego=ego, follower=p.follower)
-    width, length = pred.width_m[:, None, None], pred.length_m[:, None, None]
-    overlap = np.abs(y - pred.y_m) < 0.5 * (veh.width_m + width) + p.lateral_margin_m
-    av_ahead = x >= pred.x_m
-    gap = np.where(av_ahead, x - veh.length_m - pred.x_m, pred.x_m - length - x)
-    need = p.safety_gap_m + p.safety_time_gap_s * np.where(av_ahead, pred.speed_mps, v)
-    return np.asarray((overlap & (gap < need)).any(axis=(0, 1)))
-
-
 def test_the_follower_check_stops_early_with_the_same_verdicts(paper, paper_road):
     """The check stops once every column conflicts; any column's verdict is its own (the
     candidates ``_admissible`` leaves out cannot change the others')."""
@@ -122,7 +109,7 @@ def test_the_follower_check_stops_early_with_the_same_verdicts(paper, paper_road
         rng = np.random.default_rng(1000 + seed)
         followers, t, ego = _scene(rng, columns=int(rng.choice([1, 30])), irregular=False)
         x, y, v = (np.asarray(a).reshape(len(t), -1) for a in (ego.x_m, ego.y_m, ego.speed_mps))
-        want = _full_check(method, t, x, y, v, followers)
+        want = full_follower_check(method, t, x, y, v, followers)
         got = method._follower_conflicts(t, x, y, v, followers)
         np.testing.assert_array_equal(got, want)
         all_conflict += bool(want.all())
