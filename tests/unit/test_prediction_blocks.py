@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controller.config import FollowerConfig
-from controller.domain.prediction import EgoMotion, predict, predict_blocks
+from controller.domain.prediction import EgoMotion, _states, predict, predict_blocks
 from controller.domain.state import Lane, Neighbour, VehicleState
 from controller.methods.proposed import ProposedMethod
 from tests.oracles.idm_follower_reference import full_follower_check, idm_followers
@@ -56,20 +56,7 @@ def test_blocks_give_the_plain_integration_bit_for_bit(seed):
     rng = np.random.default_rng(seed)
     neighbours, t, ego = _scene(rng, columns=int(rng.choice([1, 7, 40])), irregular=seed % 3 == 0)
     f = FollowerConfig(reaction_s=float(rng.choice([0.1, 1.0])), max_decel_mps2=float(rng.choice([2.0, 4.5])))
-    st = np.array(
-        [
-            (
-                o.state.x_m,
-                o.state.y_m,
-                o.state.heading_rad,
-                o.state.speed_mps,
-                o.state.accel_mps2,
-                o.length_m,
-                o.width_m,
-            )
-            for o in neighbours
-        ]
-    )
+    st = _states(neighbours)  # x, y, heading, speed, acceleration, length, width per row
     ref = idm_followers(st, t, ego, f)
     whole = predict(neighbours, t, model="idm_follower", ego=ego, follower=f)
     for name in FIELDS:
