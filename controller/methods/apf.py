@@ -74,9 +74,11 @@ class APFMethod(Method):
             kappa = min(max(yaw_rate / speed, -kappa_max), kappa_max)
         else:
             kappa = 0.0
-        nxt = bicycle_step(
-            st, speed_mps=speed, steer_rad=math.atan(v.wheelbase_m * kappa), dt_s=self.dt, wheelbase_m=v.wheelbase_m
-        )
+        # the same steering actuator as the proposed method's (eq. 1 within tracking.max_steer_rate_radps)
+        held = st.steer_rad if math.isfinite(st.steer_rad) else 0.0
+        reach = self.sc.tracking.max_steer_rate_radps * self.dt
+        steer = min(max(math.atan(v.wheelbase_m * kappa), held - reach), held + reach)
+        nxt = bicycle_step(st, speed_mps=speed, steer_rad=steer, dt_s=self.dt, wheelbase_m=v.wheelbase_m)
         # settle exactly on the main-lane centre instead of oscillating around it
         if abs(nxt.y_m - road.main_lane_y_m) < 0.02 and abs(nxt.heading_rad) < 0.01:
             nxt = VehicleState(nxt.x_m, road.main_lane_y_m, 0.0, nxt.speed_mps, nxt.accel_mps2, 0.0)

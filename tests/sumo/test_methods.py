@@ -40,6 +40,15 @@ def test_apf_respects_the_vehicle_limits(quick, tmp_path):
     assert np.abs(st["av_heading_rad"]).max() <= quick.apf.max_heading_rad + 0.05
 
 
+def test_apf_steers_within_the_actuator_rate_when_creeping_at_the_ramp_end(paper, tmp_path):
+    """Paper scenario at -14 m, seed 5: the APF AV stops at the ramp end and creeps; unbounded, its
+    heading controller asked for 5.5 rad/s of steering rate there."""
+    run_to_dir(paper, RunSpec(distance_m=-14.0, seed=5, method="apf"), tmp_path)
+    st = pd.read_parquet(tmp_path / "steps.parquet")
+    assert st["av_speed_mps"].min() < 1.0  # it crept (the case the rate bound is about)
+    assert st["av_steer_rate_radps"].abs().max() <= paper.tracking.max_steer_rate_radps + 1e-9
+
+
 def test_sumo_lc_moves_the_av_sideways_over_its_duration_and_leaves_the_humans_alone(paper, tmp_path):
     """The same seed and distance with the one-step LC2013 (`sumo`) and the continuous one:
     the AV crosses at a constant lateral speed over 3.5 s instead of jumping; the humans'
