@@ -122,6 +122,10 @@ class DecisionConfig:
     # how the AV approaches its slot before the lane change (docs/paper-mapping.md, "The gap"): at the
     # comfort limit, or the least-acceleration profile that is level with the slot at its speed in time
     approach: str = _f("comfort_limit", choices=("comfort_limit", "least_acceleration"))
+    # the gaps' rollouts are redone at most this often while the chosen gap's leader and follower stay
+    # and no vehicle enters the sensing range (in between only its first step: docs/paper-mapping.md,
+    # "Re-judging gaps"); counted in whole steps, every step up to 1.5 steps
+    gap_period_s: float = _f(0.1, 0.0, 60.0)
 
 
 @dataclass(frozen=True)
@@ -170,6 +174,9 @@ class PlannerConfig:
     slow_creep_mps: float = _f(0.5, 0.01, 100.0)
     risk_samples: int = _f(50, 2, 1000)
     replan_period_s: float = _f(0.1, 0.0, 100.0)
+    # a decided AV moving in the ramp lane whose search for a plan failed searches again at most this
+    # often, every step once the ramp end is near (decision.mandatory_distance_m); whole steps
+    search_period_s: float = _f(0.1, 0.0, 60.0)
     # weights: the nominal lane change (3.5 m in 4.5 s, 22 -> 24 m/s, V_des 26.4 m/s) is the stationary
     # point of U_yx (in x_e) and of U_xt (along T), each equal to 1 there; see the TOML comments
     w_yx: float = _f(1.0, 0.0, 1e9)
@@ -558,6 +565,8 @@ def _check_consistency(sc: Scenario) -> None:
         raise InputError("planner.d_max_m: must be >= planner.d_min_m")
     if p.t_max_s < p.t_min_s:
         raise InputError("planner.t_max_s: must be >= planner.t_min_s")
+    if sc.decision.gap_period_s > sc.decision.gap_horizon_s:
+        raise InputError("decision.gap_period_s: must be <= decision.gap_horizon_s (the rollouts it keeps cover that)")
     if v.max_speed_mps < v.min_speed_mps:
         raise InputError("vehicle.max_speed_mps: must be >= vehicle.min_speed_mps")
     # the RV's place on the ramp lane is checked against the net (controller/run/spec.py)

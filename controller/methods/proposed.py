@@ -6,7 +6,9 @@ Phases:
   capped to stop before the ramp end); C_AV and C_vir (V_vir: the speed of a virtual
   twin in the chosen gap) accumulate; once the rule fires, a plan is sought every step (an AV
   standing in the ramp lane whose search failed: every ``WAIT_RETRY_S``, or when a vehicle
-  enters or leaves its sensing range).
+  enters or leaves its sensing range; a moving one whose search failed: every
+  ``planner.search_period_s`` until the ramp end is near). The gaps are rolled out every
+  ``decision.gap_period_s`` while the chosen one stays the same (:meth:`ProposedMethod._kept_gap`).
 - ``lane_change``: the chosen quintic is the reference the AV follows (exactly, or
   through the tracking layer, controller/run/vehicle.py). Every
   ``planner.replan_period_s`` the rest of the plan is checked against fresh
@@ -54,6 +56,7 @@ from controller.planning.decision import (
     VirtualTwin,
     adapt_accel,
     evaluate_gaps,
+    gap_now,
     ramp_leader_accel,
     select_gap,
 )
@@ -161,6 +164,14 @@ class ProposedMethod(Method):
         self._steps_since_check = 0
         self._replan_every = max(1, round(sc.planner.replan_period_s / self.dt))
         self._failed_search: tuple[float, frozenset[str]] | None = None  # when, and who was in range
+        # re-judging periods in whole steps (1: every step, today's method exactly)
+        self._gap_every = max(1, round(sc.decision.gap_period_s / self.dt))
+        self._search_every = max(1, round(sc.planner.search_period_s / self.dt))
+        self._rolled: tuple[int, GapOption, frozenset[tuple[str, Lane]]] | None = None  # step, choice, in range
+        self._gap_step: int | None = None  # the step of the last gap choice
+        self._moving_failed_step: int | None = None  # a moving AV's last failed search
+        self.gap_rollouts = 0  # how often every gap was rolled out ...
+        self.searches = 0  # ... and a plan toward the main lane sought (docs/performance.md)
         self._kinematics = KinematicVerdicts()
         self._holding = False  # braking on the committed path for a follower (_commit_step)
         self._stop_verdicts = KinematicVerdicts()  # _keeping_strands's, from the stop it would reach
@@ -189,10 +200,10 @@ class ProposedMethod(Method):
                 self.decision_time_s = crossed
                 self.log(t, "decision", f"t={crossed:.4f} C_AV={self.unsat.c_av_s:.4f} C_vir={self.unsat.c_vir_s:.4f}")
             due = self._search_due(snap)
-            search = self.decision_time_s is not None and self._gap_open() and due
+            search = toward_main = self.decision_time_s is not None and self._gap_open() and due
             if search and self._try_plan(snap, self.road.main_lane_y_m):
                 self.phase = Phase.LANE_CHANGE
-                self._failed_search = None
+                self._failed_search = self._moving_failed_step = None
                 self.log(t, "plan", self._plan_detail())
             elif self.phase == Phase.ABORT and self.plan is not None:
                 self._check_back(snap)
@@ -204,6 +215,8 @@ class ProposedMethod(Method):
                     self.log(t, "replan_back", "way back found")
             if search and self._standing():
                 self._failed_search = (t, frozenset(n.vid for n in snap.neighbours))
+            elif toward_main and self.phase != Phase.LANE_CHANGE:
+                self._moving_failed_step = self._step(snap)
         elif self.phase == Phase.LANE_CHANGE:
             self._steps_since_check += 1
             off = self._off_plan(snap)
@@ -262,12 +275,26 @@ class ProposedMethod(Method):
         no_plan = no_plan or (self.phase == Phase.COMMIT and self._holding)
         return no_plan and self.state.speed_mps < STANDING_MPS
 
+    def _step(self, snap: Snapshot) -> int:
+        """The step number of ``snap`` (the periods are counted in whole steps)."""
+        return round(snap.t_rel_s / self.dt)
+
     def _search_due(self, snap: Snapshot) -> bool:
         """Whether to seek a plan (and, lane keeping after an abort, a way back) this step: always,
         except for an AV standing in the ramp lane whose last search failed less than
-        ``WAIT_RETRY_S`` ago with the same vehicles in range."""
+        ``WAIT_RETRY_S`` ago with the same vehicles in range, and for an AV moving in the ramp lane
+        (ramp phase or abort) whose last search failed less than ``planner.search_period_s`` ago
+        while the ramp end is not yet near (``decision.mandatory_distance_m`` of :meth:`_ramp_room_m`:
+        there it must act now)."""
         failed = self._failed_search
-        if failed is None or not self._standing():
+        if not self._standing():
+            moving = self._moving_failed_step
+            if moving is None or self._search_every == 1 or self.phase not in (Phase.RAMP, Phase.ABORT):
+                return True
+            if self._ramp_room_m() <= self.sc.decision.mandatory_distance_m:
+                return True
+            return self._step(snap) - moving >= self._search_every
+        if failed is None:
             return True
         t_failed, in_range = failed
         return snap.t_rel_s - t_failed >= WAIT_RETRY_S - 1e-9 or in_range != {n.vid for n in snap.neighbours}
@@ -298,9 +325,71 @@ class ProposedMethod(Method):
 
     def _choose_gap(self, snap: Snapshot) -> GapOption:
         """The main-lane gap the AV adapts its speed to: every gap in sensing range rolled out,
-        the cheapest kept (:func:`controller.planning.decision.select_gap`)."""
+        the cheapest kept (:func:`controller.planning.decision.select_gap`); with
+        ``decision.gap_period_s`` longer than a step, the last choice in between (:meth:`_kept_gap`)."""
+        step = self._step(snap)
+        kept = self._kept_gap(snap, step) if self._gap_every > 1 else None
+        if kept is not None:
+            return kept
+        self.gap_rollouts += 1
         options = self.gap_options(snap)
-        return select_gap(options, previous=None if self.gap is None else self.gap.key, rules=self.rules)
+        gap = select_gap(options, previous=None if self.gap is None else self.gap.key, rules=self.rules)
+        if self._gap_every > 1:
+            self._rolled = (step, gap, self._in_range(snap))
+        self._gap_step = step
+        return gap
+
+    @staticmethod
+    def _in_range(snap: Snapshot) -> frozenset[tuple[str, Lane]]:
+        return frozenset((n.vid, n.lane) for n in snap.neighbours)
+
+    def _kept_gap(self, snap: Snapshot, step: int) -> GapOption | None:
+        """The last rolled-out choice, now, or None when every gap is to be rolled out again.
+
+        A driver re-judges the gaps beside it a few times a second, not at every glance: within
+        ``decision.gap_period_s`` of the last rollouts, while the gap was chosen at every step since
+        (the AV stayed in the ramp or abort phase), its leader and follower are still in sensing
+        range and no vehicle entered the range or another lane in it (a merge into the gap), the
+        choice is kept. Of that gap, what the AV acts on is evaluated now, exactly: whether a lane
+        change toward it may begin now and the acceleration toward it (its rollout's first step,
+        :func:`controller.planning.decision.gap_now`), and the gap's speed (V_vir's reference: eqs
+        2-4 still run every step). Its feasibility and cost are the last rollouts'."""
+        rolled = self._rolled
+        self._gap_step, last = step, self._gap_step
+        if rolled is None or last != step - 1:
+            return None
+        at, chosen, seen = rolled
+        if step - at >= self._gap_every or not self._in_range(snap) <= seen:
+            return None
+        by_vid = {n.vid: n for n in snap.neighbours if n.lane == Lane.MAIN}
+        cars: list[Car | None] = []
+        for car in (chosen.leader, chosen.follower):
+            n = None if car is None else by_vid.get(car.vid)
+            if car is not None and n is None:
+                return None  # left the range (or the main lane)
+            cars.append(None if n is None else self._car(n))
+        lead, foll = cars
+        assert self.state is not None, "start() first"
+        ramp_lead = snap.leader(Lane.RAMP, x_m=self.state.x_m)
+        ready_now, accel = gap_now(
+            self.rules,
+            x_m=self.state.x_m,
+            speed_mps=self.state.speed_mps,
+            ramp_leader=None if ramp_lead is None else self._car(ramp_lead),
+            leader=lead,
+            follower=foll,
+        )
+        # ready_s is read only as "now or not": the rollouts' time, counted down, when not now
+        later = chosen.ready_s - (step - at) * self.dt
+        v_des = self.sc.av.desired_speed_mps
+        return dataclasses.replace(
+            chosen,
+            leader=lead,
+            follower=foll,
+            ready_s=0.0 if ready_now else max(later, self.dt),
+            accel_mps2=accel,
+            slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
+        )
 
     def gap_options(self, snap: Snapshot) -> list[GapOption]:
         """Every gap of the main lane in sensing range, rolled out from the AV's state."""
@@ -426,6 +515,7 @@ class ProposedMethod(Method):
         return self.road.lane_line_y_m + side * 0.5 * self.sc.vehicle.width_m if side > 0 else None
 
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
+        self.searches += 1
         if self._gap_rule_broken_now(snap):
             return False
         plan = self._plan(snap, y_target_m, self._merge_x_limit_m())
