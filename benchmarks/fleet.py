@@ -30,7 +30,12 @@ in the follower check and the snapshot"; ``none`` to skip): that tree is extract
 between this tree's runs, so both meet the same machine load.
 Part 2 also gives the median over the steps with at least ``FLEET_TARGET_AVS`` AVs acting.
 
+``--set KEY=VALUE`` (repeatable) applies a scenario key to this tree's runs of parts 1 and 2, the
+0 % and the 20 % runs alike, not to ``--before``'s (which may not know it): with ``--before`` the
+tree's own revision, the same code with and without the setting, side by side.
+
     .venv/bin/python -m benchmarks.fleet [--seeds 0 1 2] [--method proposed] [--before 0d2868e]
+        [--set decision.gap_period_s=0.5 --set planner.search_period_s=0.5] [--skip-per-call]
 """
 
 from __future__ import annotations
@@ -72,14 +77,15 @@ SCENARIO = ROOT / "scenarios" / "traffic.toml"
 FLEET_TARGET_AVS = 20  # issue 14: the controller's median time per step with this many AVs present
 
 
-def side_by_side(seeds: list[int], method: str, tmp: Path) -> list[dict[str, Any]]:
+def side_by_side(seeds: list[int], method: str, tmp: Path, settings: tuple[str, ...] = ()) -> list[dict[str, Any]]:
     """Per seed: the wall and controller times of the run with 20 % AVs and without, their ratio,
-    and a digest of the 20 % run's summary without its timing (equal digests: the same results)."""
+    and a digest of the 20 % run's summary without its timing (equal digests: the same results);
+    ``settings`` (``--set``) apply to both runs."""
     rows = []
     for seed in seeds:
         row: dict[str, Any] = {"seed": seed}
         for share in (0.0, 0.2):
-            sc = load_scenario(SCENARIO, ["demand.main_veh_per_h=1200", f"fleet.av_share={share}"])
+            sc = load_scenario(SCENARIO, ["demand.main_veh_per_h=1200", f"fleet.av_share={share}", *settings])
             s = run_to_dir(sc, RunSpec(distance_m=0.0, seed=seed, method=method), tmp / f"s{seed}_{share}")
             row[f"wall_{share:g}_s"] = s["timing"]["wall_s"]
             row[f"controller_{share:g}_s"] = s["timing"]["controller_s"]
@@ -91,10 +97,10 @@ def side_by_side(seeds: list[int], method: str, tmp: Path) -> list[dict[str, Any
     return rows
 
 
-def dense_timing(method: str, tmp: Path) -> pd.DataFrame:
-    """``step_timing.parquet`` of the dense fleet."""
-    settings = ["demand.main_veh_per_h=1200", "demand.ramp_veh_per_h=1200", "fleet.av_share=1.0", "run.measure_s=120"]
-    sc = load_scenario(SCENARIO, settings)
+def dense_timing(method: str, tmp: Path, settings: tuple[str, ...] = ()) -> pd.DataFrame:
+    """``step_timing.parquet`` of the dense fleet (with ``settings`` too)."""
+    dense = ["demand.main_veh_per_h=1200", "demand.ramp_veh_per_h=1200", "fleet.av_share=1.0", "run.measure_s=120"]
+    sc = load_scenario(SCENARIO, [*dense, *settings])
     run_to_dir(sc, RunSpec(distance_m=0.0, seed=0, method=method), tmp / "dense")
     return pd.read_parquet(tmp / "dense" / "step_timing.parquet")
 
@@ -316,30 +322,41 @@ def main() -> None:
     ap.add_argument("--method", default="proposed")
     ap.add_argument("--before", default="0d2868e", help="git revision measured side by side ('none': skip)")
     ap.add_argument("--skip-dense", action="store_true", help="leave out part 2 (the dense fleet)")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a scenario key for this tree's runs of parts 1 and 2 (not --before's), e.g. decision.gap_period_s=0.5",
+    )
+    ap.add_argument("--skip-per-call", action="store_true", help="leave out part 3 (per call)")
     ap.add_argument("--measure", choices=["side", "dense"], help=argparse.SUPPRESS)  # one part, as JSON
     args = ap.parse_args()
     if args.measure:
         print(json.dumps(measure(args.measure, args.method, args.seeds[0])))
         return
-    print("per call, median us (baseline: the array code it replaced, same invocation)")
-    for what, us, base in per_call():
-        print(f"{what:32s} {us:9.1f} {base:9.1f}  x{base / us:.1f}")
+    settings = tuple(args.set)
+    if not args.skip_per_call:
+        print("per call, median us (baseline: the array code it replaced, same invocation)")
+        for what, us, base in per_call():
+            print(f"{what:32s} {us:9.1f} {base:9.1f}  x{base / us:.1f}")
+    label = "this tree" + "".join(f", {s}" for s in settings)
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         before = None if args.before == "none" else Before(args.before, tmp)
         now, then = [], []
         for seed in args.seeds:  # alternating, so that both meet the same load
-            now += side_by_side([seed], args.method, tmp / f"now{seed}")
+            now += side_by_side([seed], args.method, tmp / f"now{seed}", settings)
             if before is not None:
                 then.append(before.measure("side", args.method, seed))
-        _print_side(now, "this tree", args.method)
+        _print_side(now, label, args.method)
         if before is not None:
             _print_side(then, f"before ({before.rev})", args.method)
             same = [r["seed"] for r, b in zip(now, then, strict=True) if r["digest"] == b["digest"]]
             print(f"seeds with the same results (summary without timing) as before: {same or 'none'}")
         if args.skip_dense:
             return
-        _print_dense(dense_timing(args.method, tmp / "dense_now"), "this tree", args.method)
+        _print_dense(dense_timing(args.method, tmp / "dense_now", settings), label, args.method)
         if before is not None:
             timing = pd.DataFrame(before.measure("dense", args.method)["timing"])  # type: ignore[call-overload]
             _print_dense(timing, f"before ({before.rev})", args.method)
