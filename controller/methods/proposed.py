@@ -171,7 +171,7 @@ class ProposedMethod(Method):
         self._gap_step: int | None = None  # the step of the last gap choice
         self._moving_failed_step: int | None = None  # a moving AV's last failed search
         self.gap_rollouts = 0  # how often every gap was rolled out ...
-        self.searches = 0  # ... and a plan toward the main lane sought (docs/performance.md)
+        self.plan_searches = 0  # ... and a plan toward the main lane sought (docs/performance.md)
         self._kinematics = KinematicVerdicts()
         self._holding = False  # braking on the committed path for a follower (_commit_step)
         self._stop_verdicts = KinematicVerdicts()  # _keeping_strands's, from the stop it would reach
@@ -515,7 +515,7 @@ class ProposedMethod(Method):
         return self.road.lane_line_y_m + side * 0.5 * self.sc.vehicle.width_m if side > 0 else None
 
     def _try_plan(self, snap: Snapshot, y_target_m: float) -> bool:
-        self.searches += 1
+        self.plan_searches += 1
         if self._gap_rule_broken_now(snap):
             return False
         plan = self._plan(snap, y_target_m, self._merge_x_limit_m())

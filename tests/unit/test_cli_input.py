@@ -22,6 +22,8 @@ def _run_cli(args: list[str]) -> subprocess.CompletedProcess:
         (["--set", "demand.ramp_veh_per_h=-200"], "demand.ramp_veh_per_h: must be >= 0"),
         (["--seed", "abc"], "invalid int value: 'abc'"),
         (["--method", "teleport"], "invalid choice"),
+        (["--set", "decision.gap_period_s=12"], "decision.gap_period_s: must be <= decision.gap_horizon_s"),
+        (["--set", "planner.search_period_s=-0.1"], "planner.search_period_s: must be >= 0"),
     ],
 )
 def test_bad_input_exit_2_one_line_no_dir(paper_toml, tmp_path, extra, fragment):

@@ -51,6 +51,11 @@ def test_every_key_in_paper_toml_is_a_known_field(paper_toml):
         ("run.step_s=inf", "run.step_s: must be finite"),
         ("av.start_speed_mps=100", "av.start_speed_mps: 100 m/s is above vehicle.max_speed_mps (33 m/s)"),
         ("av.fv_speed_mps=40", "av.fv_speed_mps: 40 m/s is above"),
+        ("decision.gap_period_s=-0.5", "decision.gap_period_s: must be >= 0"),
+        ("decision.gap_period_s='often'", "decision.gap_period_s: expected a number"),
+        ("decision.gap_period_s=10", "decision.gap_period_s: must be <= decision.gap_horizon_s"),
+        ("planner.search_period_s=-1", "planner.search_period_s: must be >= 0"),
+        ("planner.search_period_s=61", "planner.search_period_s: must be <= 60"),
     ],
 )
 def test_bad_overrides_name_the_key(paper, override, fragment):
