@@ -28,7 +28,9 @@ SETTINGS = [
 PERIODS = ["decision.gap_period_s=0.5", "planner.search_period_s=0.5"]
 
 
-def _run(root: Path, out: Path, extra: list[str], monkeypatch: pytest.MonkeyPatch) -> tuple[dict[str, Any], list[ProposedMethod]]:
+def _run(
+    root: Path, out: Path, extra: list[str], monkeypatch: pytest.MonkeyPatch
+) -> tuple[dict[str, Any], list[ProposedMethod]]:
     """One run and the method of each of its AVs (kept as the fleet's loop makes them)."""
     made: list[ProposedMethod] = []
 
