@@ -55,8 +55,8 @@ from controller.planning.decision import (
     Unsatisfaction,
     VirtualTwin,
     adapt_accel,
+    evaluate_gap,
     evaluate_gaps,
-    gap_now,
     ramp_leader_accel,
     select_gap,
 )
@@ -344,22 +344,22 @@ class ProposedMethod(Method):
         return frozenset((n.vid, n.lane) for n in snap.neighbours)
 
     def _kept_gap(self, snap: Snapshot, step: int) -> GapOption | None:
-        """The last rolled-out choice, now, or None when every gap is to be rolled out again.
+        """The last choice, rolled out again on its own, or None when every gap is to be rolled out.
 
-        A driver re-judges the gaps beside it a few times a second, not at every glance: within
-        ``decision.gap_period_s`` of the last rollouts, while the gap was chosen at every step since
-        (the AV stayed in the ramp or abort phase), its leader and follower are still in sensing
-        range and no vehicle entered the range or another lane in it (a merge into the gap), the
-        choice is kept. Of that gap, what the AV acts on is evaluated now, exactly: whether a lane
-        change toward it may begin now and the acceleration toward it (its rollout's first step,
-        :func:`controller.planning.decision.gap_now`), and the gap's speed (V_vir's reference: eqs
-        2-4 still run every step). Its feasibility and cost are the last rollouts'."""
+        A driver re-judges the other gaps a few times a second, not at every glance, but sees at once
+        when the own one closes: within ``decision.gap_period_s`` of the last rollouts of every gap,
+        while a gap was chosen at every step since (the AV stayed in the ramp or abort phase), the
+        chosen gap's leader and follower are still in the main lane in sensing range and no vehicle
+        entered the range or another lane in it (a merge into the gap), only the chosen gap is rolled
+        out (:func:`controller.planning.decision.evaluate_gap`: its option bit for bit what rolling
+        out every gap gives for it), and kept while it is feasible. Eqs 2-4 still run every step, on
+        its speed. What waits up to a period is a switch to another gap that became cheaper."""
         rolled = self._rolled
         self._gap_step, last = step, self._gap_step
         if rolled is None or last != step - 1:
             return None
         at, chosen, seen = rolled
-        if step - at >= self._gap_every or not self._in_range(snap) <= seen:
+        if not chosen.feasible or step - at >= self._gap_every or not self._in_range(snap) <= seen:
             return None
         by_vid = {n.vid: n for n in snap.neighbours if n.lane == Lane.MAIN}
         cars: list[Car | None] = []
@@ -368,28 +368,17 @@ class ProposedMethod(Method):
             if car is not None and n is None:
                 return None  # left the range (or the main lane)
             cars.append(None if n is None else self._car(n))
-        lead, foll = cars
         assert self.state is not None, "start() first"
         ramp_lead = snap.leader(Lane.RAMP, x_m=self.state.x_m)
-        ready_now, accel = gap_now(
+        gap = evaluate_gap(
             self.rules,
             x_m=self.state.x_m,
             speed_mps=self.state.speed_mps,
             ramp_leader=None if ramp_lead is None else self._car(ramp_lead),
-            leader=lead,
-            follower=foll,
+            leader=cars[0],
+            follower=cars[1],
         )
-        # ready_s is read only as "now or not": the rollouts' time, counted down, when not now
-        later = chosen.ready_s - (step - at) * self.dt
-        v_des = self.sc.av.desired_speed_mps
-        return dataclasses.replace(
-            chosen,
-            leader=lead,
-            follower=foll,
-            ready_s=0.0 if ready_now else max(later, self.dt),
-            accel_mps2=accel,
-            slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
-        )
+        return gap if gap.feasible else None  # closed: every gap is judged again now
 
     def gap_options(self, snap: Snapshot) -> list[GapOption]:
         """Every gap of the main lane in sensing range, rolled out from the AV's state."""

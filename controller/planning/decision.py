@@ -626,39 +626,47 @@ def evaluate_gaps(
     cars = sorted(main, key=lambda c: c.x_m, reverse=True)
     leaders: list[Car | None] = [None, *cars]
     followers: list[Car | None] = [*cars, None]
-    steps = max(1, round(rules.horizon_s / rules.step_s))
-    paths = _CarPaths(rules, leaders, followers, ramp_leader, steps)
+    paths = _CarPaths(rules, leaders, followers, ramp_leader)
+    pairs = enumerate(zip(leaders, followers, strict=True))
+    return [_option(rules, paths, g, x_m, speed_mps, lead, foll) for g, (lead, foll) in pairs]
+
+
+def evaluate_gap(
+    rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, leader: Car | None, follower: Car | None
+) -> GapOption:
+    """The one gap between ``leader`` and ``follower`` (None: none) rolled out as
+    :func:`evaluate_gaps` rolls out each of its gaps: that gap's option bit for bit, at a gap's share
+    of the cost (a gap's rollout reads only its two cars and the ramp-lane leader)."""
+    paths = _CarPaths(rules, [leader], [follower], ramp_leader)
+    return _option(rules, paths, 0, x_m, speed_mps, leader, follower)
+
+
+def _option(
+    rules: GapRules, paths: _CarPaths, g: int, x_m: float, speed_mps: float, lead: Car | None, foll: Car | None
+) -> GapOption:
+    """Gap ``g``'s option from its rollout."""
+    ready, cost, first = _rollout(rules, paths, g, x_m, speed_mps, lead, foll)
     v_des = rules.desired_speed_mps
-    options = []
-    for g, (lead, foll) in enumerate(zip(leaders, followers, strict=True)):
-        ready, cost, first = _rollout(rules, paths, g, x_m, speed_mps, lead, foll, steps)
-        options.append(
-            GapOption(
-                leader=lead,
-                follower=foll,
-                feasible=ready < math.inf,
-                ready_s=ready,
-                cost_s=cost if ready < math.inf else math.inf,
-                accel_mps2=first,
-                slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
-            )
-        )
-    return options
+    return GapOption(
+        leader=lead,
+        follower=foll,
+        feasible=ready < math.inf,
+        ready_s=ready,
+        cost_s=cost if ready < math.inf else math.inf,
+        accel_mps2=first,
+        slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
+    )
 
 
 class _CarPaths:
     """Each gap's leader and follower (and the ramp-lane leader) at the instants a rollout reads,
-    for the first ``steps`` steps k (t = k step_s), as lists [gap][k]."""
+    for every step k (t = k step_s), as lists [gap][k]."""
 
     def __init__(
-        self,
-        rules: GapRules,
-        leaders: list[Car | None],
-        followers: list[Car | None],
-        ramp_leader: Car | None,
-        steps: int,
+        self, rules: GapRules, leaders: list[Car | None], followers: list[Car | None], ramp_leader: Car | None
     ) -> None:
-        times = (np.arange(steps) * rules.step_s)[:, None]  # k h, as the loop's t
+        n = max(1, round(rules.horizon_s / rules.step_s))
+        times = (np.arange(n) * rules.step_s)[:, None]  # k h, as the loop's t
         duration, reaction = rules.lane_change_time_s, rules.follower_reaction_s
         self.tau_in = _MIN_JERK_OVERLAP * duration  # the body reaches the main lane
         self.tau_end = duration + rules.post_horizon_s  # the check's end with a follower at constant speed
@@ -688,10 +696,10 @@ class _CarPaths:
 
 
 def _rollout(
-    rules: GapRules, paths: _CarPaths, g: int, x_m: float, speed_mps: float, lead: Car | None, foll: Car | None, n: int
+    rules: GapRules, paths: _CarPaths, g: int, x_m: float, speed_mps: float, lead: Car | None, foll: Car | None
 ) -> tuple[float, float, float]:
-    """(ready time, cost, first acceleration) of gap ``g`` over its first ``n`` steps; see :func:`evaluate_gaps`."""
-    v_des, h = rules.desired_speed_mps, rules.step_s
+    """(ready time, cost, first acceleration) of gap ``g``; see :func:`evaluate_gaps`."""
+    v_des, h, n = rules.desired_speed_mps, rules.step_s, max(1, round(rules.horizon_s / rules.step_s))
     duration, band, reaction = rules.lane_change_time_s, rules.end_speed_band_mps, rules.follower_reaction_s
     gap0, time_gap, length = rules.safety_gap_m, rules.safety_time_gap_s, rules.length_m
     tau_in, tau_end = paths.tau_in, paths.tau_end
@@ -764,18 +772,6 @@ def _rollout(
         x += 0.5 * (v + v_new) * h
         v = v_new
     return ready, cost, first
-
-
-def gap_now(
-    rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, leader: Car | None, follower: Car | None
-) -> tuple[bool, float]:
-    """The gap between ``leader`` and ``follower`` (None: none) now: whether a lane change toward it
-    may begin now, and the AV's acceleration toward it now. The first step of its rollout
-    (:func:`evaluate_gaps`) and nothing more, with the same operations: its option's
-    ``ready_s == 0`` and ``accel_mps2``, bit for bit (the rest of a rollout never changes them)."""
-    paths = _CarPaths(rules, [leader], [follower], ramp_leader, 1)
-    ready, _, first = _rollout(rules, paths, 0, x_m, speed_mps, leader, follower, 1)
-    return ready == 0.0, first
 
 
 def select_gap(options: Sequence[GapOption], *, previous: str | None, rules: GapRules) -> GapOption:

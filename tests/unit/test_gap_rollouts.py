@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from controller.config import Scenario
-from controller.planning.decision import Car, CarColumns, GapRules, evaluate_gaps, gap_now
+from controller.planning.decision import Car, CarColumns, GapRules, evaluate_gap, evaluate_gaps
 from tests.oracles import gap_reference
 
 SC = Scenario()
@@ -83,29 +83,30 @@ def test_dense_main_lane_scenes_equal_the_reference_and_cover_every_outcome(rule
     ramp_leader=st.one_of(st.none(), cars),
     main=st.lists(cars, max_size=7, unique_by=lambda c: c.x_m),
 )
-def test_a_gaps_first_step_is_its_rollouts(rules, x, v, ramp_leader, main):
-    """``gap_now`` (what a kept gap is re-evaluated with between rollouts, decision.gap_period_s):
-    each gap's "a lane change may start now" and first acceleration, bit for bit those of the full
-    rollouts, from the gap's two cars alone."""
+def test_one_gap_rolled_out_alone_is_its_option_among_all(rules, x, v, ramp_leader, main):
+    """``evaluate_gap`` (what a kept gap is rolled out with between the rollouts of every gap,
+    decision.gap_period_s): each gap's option, every float equal, from its two cars alone."""
     for o in evaluate_gaps(rules, x_m=x, speed_mps=v, ramp_leader=ramp_leader, main=main):
-        now = gap_now(rules, x_m=x, speed_mps=v, ramp_leader=ramp_leader, leader=o.leader, follower=o.follower)
-        assert now == (o.ready_s == 0.0, o.accel_mps2) or (math.isnan(now[1]) and math.isnan(o.accel_mps2))
+        alone = evaluate_gap(rules, x_m=x, speed_mps=v, ramp_leader=ramp_leader, leader=o.leader, follower=o.follower)
+        assert alone == o or (math.isnan(alone.accel_mps2) and math.isnan(o.accel_mps2))
 
 
-def test_first_steps_of_dense_scenes_cover_gaps_ready_now_and_not(rules):
-    """The same on traffic-like scenes, where both answers occur often."""
+def test_gaps_of_dense_scenes_rolled_out_alone_cover_ready_now_later_and_never(rules):
+    """The same on traffic-like scenes, where every outcome occurs."""
     rng = np.random.default_rng(11)
-    ready = []
-    for _ in range(200):
+    outcomes = {"now": 0, "later": 0, "never": 0}
+    for _ in range(150):
         av_x, av_v = rng.uniform(0.0, 175.0), rng.uniform(0.0, 26.0)
         pos = av_x - 100.0 + np.cumsum(rng.uniform(12.0, 45.0, size=rng.integers(1, 9)))
         main = [Car(f"m{i}", float(p), float(rng.uniform(8.0, 30.0)), 4.5, 0.3, 27.8) for i, p in enumerate(pos)]
         lead = None if rng.random() < 0.4 else Car("r", av_x + rng.uniform(6.0, 60.0), rng.uniform(0.0, 20.0), 4.5)
         for o in evaluate_gaps(rules, x_m=av_x, speed_mps=av_v, ramp_leader=lead, main=main):
-            now = gap_now(rules, x_m=av_x, speed_mps=av_v, ramp_leader=lead, leader=o.leader, follower=o.follower)
-            assert now == (o.ready_s == 0.0, o.accel_mps2)
-            ready.append(now[0])
-    assert 30 <= sum(ready) <= len(ready) - 30, (sum(ready), len(ready))
+            assert (
+                evaluate_gap(rules, x_m=av_x, speed_mps=av_v, ramp_leader=lead, leader=o.leader, follower=o.follower)
+                == o
+            )
+            outcomes["never" if not o.feasible else "now" if o.ready_s == 0.0 else "later"] += 1
+    assert min(outcomes.values()) >= 20, outcomes
 
 
 @settings(max_examples=300, deadline=None)

@@ -73,29 +73,55 @@ def test_near_the_ramp_end_it_searches_every_step(paper, paper_road):
     assert near and set(near) <= set(method.search_steps)
 
 
+def _cruise(road, sc: Scenario, entering_at: int | None = None, steps: int = 16) -> Counting:
+    """An AV at 15 m/s along the ramp lane that does not decide (a threshold it does not reach, so
+    no search) beside main-lane vehicles 40 m apart at 24 m/s: gaps it can merge into, rolled out
+    at every step by default."""
+    sc = sc.with_values({"decision.threshold_s": 100.0})
+    method = Counting(sc, road)
+    speed = 15.0
+    for k in range(steps):
+        av = VehicleState(x_m=30.0 + speed * k * DT, y_m=road.ramp_lane_y_m, heading_rad=0.0, speed_mps=speed)
+        if k == 0:
+            method.start(av)
+        count = 5 if entering_at is not None and k >= entering_at else 4
+        others = tuple(
+            Neighbour(f"m{i}", Lane.MAIN, VehicleState(-40.0 + 40.0 * i + 24.0 * k * DT, road.main_lane_y_m, 0.0, 24.0))
+            for i in range(count)
+        )
+        method.act(Snapshot(k * DT, k * DT, av, Lane.RAMP, 4.5, 2.0, fv=None, rv=None, neighbours=others))
+        assert method.phase.value == "ramp" and method.decision_time_s is None and method.gap.feasible
+    return method
+
+
 def test_the_gaps_are_rolled_out_every_period_or_when_a_vehicle_enters(paper, paper_road):
-    every = _drive(paper_road, paper, 30.0)
+    every = _cruise(paper_road, paper)
     assert every.rollout_steps == list(range(16)) and every.gap_rollouts == 16
-    periodic = _drive(paper_road, paper.with_values(PERIODS), 30.0)
+    periodic = _cruise(paper_road, paper.with_values(PERIODS))
     assert periodic.rollout_steps == [0, 5, 10, 15] and periodic.gap_rollouts == 4
-    entering = _drive(paper_road, paper.with_values(PERIODS), 30.0, entering_at=7)
-    assert entering.rollout_steps == [0, 5, 7, 12]  # a ninth vehicle enters at step 7
+    entering = _cruise(paper_road, paper.with_values(PERIODS), entering_at=7)
+    assert entering.rollout_steps == [0, 5, 7, 12]  # a fifth vehicle enters at step 7
 
 
-def test_between_rollouts_the_kept_gap_acts_as_its_rollouts_would(paper, paper_road):
-    """At every step the kept gap's acceleration and "may start now" are what rolling out every gap
-    would give for that gap (decision.gap_now, tested bit for bit in test_gap_rollouts.py); its speed
-    (V_vir's reference) is its leader's now."""
-    periodic = _drive(paper_road, paper.with_values(PERIODS), 30.0, steps=3)
-    k = 3
-    av = VehicleState(x_m=30.0 + 10.0 * k * DT, y_m=paper_road.ramp_lane_y_m, heading_rad=0.0, speed_mps=10.0)
-    snap = Snapshot(k * DT, k * DT, av, Lane.RAMP, 4.5, 2.0, fv=None, rv=None, neighbours=_platoon(paper_road, k, 20))
-    periodic.state = av
-    kept = periodic._choose_gap(snap)
-    assert periodic.rollout_steps == [0]  # kept, not rolled out
-    full = next(o for o in periodic.gap_options(snap) if o.key == kept.key)
-    assert (kept.accel_mps2, kept.ready_s == 0.0, kept.slot_speed_mps) == (
-        full.accel_mps2,
-        full.ready_s == 0.0,
-        full.slot_speed_mps,
+def test_a_gap_that_closes_is_judged_again_at_once(paper, paper_road):
+    """The platoon beside the AV leaves no feasible gap: the fallback is re-judged every step."""
+    assert _drive(paper_road, paper.with_values(PERIODS), 30.0, steps=9).rollout_steps == list(range(9))
+
+
+def test_between_rollouts_the_kept_gap_is_its_own_rollout(paper, paper_road):
+    """A kept gap is what rolling out every gap gives for that gap (decision.evaluate_gap, tested bit
+    for bit in test_gap_rollouts.py): acceleration, "may start now", feasibility and its speed."""
+    periodic = _cruise(paper_road, paper.with_values(PERIODS), steps=3)
+    k, speed = 3, 15.0
+    av = VehicleState(x_m=30.0 + speed * k * DT, y_m=paper_road.ramp_lane_y_m, heading_rad=0.0, speed_mps=speed)
+    others = tuple(
+        Neighbour(
+            f"m{i}", Lane.MAIN, VehicleState(-40.0 + 40.0 * i + 24.0 * k * DT, paper_road.main_lane_y_m, 0.0, 24.0)
+        )
+        for i in range(4)
     )
+    periodic.state = av
+    kept = periodic._choose_gap(Snapshot(k * DT, k * DT, av, Lane.RAMP, 4.5, 2.0, fv=None, rv=None, neighbours=others))
+    assert periodic.rollout_steps == [0] and kept.feasible  # kept, not rolled out
+    snap = Snapshot(k * DT, k * DT, av, Lane.RAMP, 4.5, 2.0, fv=None, rv=None, neighbours=others)
+    assert kept == next(o for o in periodic.gap_options(snap) if o.key == kept.key)
