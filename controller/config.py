@@ -122,9 +122,9 @@ class DecisionConfig:
     # how the AV approaches its slot before the lane change (docs/paper-mapping.md, "The gap"): at the
     # comfort limit, or the least-acceleration profile that is level with the slot at its speed in time
     approach: str = _f("comfort_limit", choices=("comfort_limit", "least_acceleration"))
-    # the gaps' rollouts are redone at most this often while the chosen gap's leader and follower stay
-    # and no vehicle enters the sensing range (in between only its first step: docs/paper-mapping.md,
-    # "Re-judging gaps"); counted in whole steps, every step up to 1.5 steps
+    # every gap is rolled out at most this often while the chosen gap's leader and follower stay and no
+    # vehicle enters the sensing range; in between the chosen gap alone, kept while it is feasible
+    # (docs/paper-mapping.md, "Re-judging gaps"); counted in whole steps, every step up to 1.5 steps
     gap_period_s: float = _f(0.1, 0.0, 60.0)
 
 

@@ -1,7 +1,8 @@
 """The opt-in re-judging periods (``decision.gap_period_s``, ``planner.search_period_s``) in a real
 traffic run: with both at 0.5 s the fleet merges without an AV-caused collision while rolling out
-the gaps and seeking plans far less often than with the defaults (every step), counted by the
-methods themselves (``ProposedMethod.gap_rollouts``, ``plan_searches``) on the same arrivals."""
+every gap and seeking plans far less often than with the defaults (every step), counted by the
+methods themselves (``ProposedMethod.gap_rollouts``, ``plan_searches``) on the same arrivals (a
+kept gap's own rollout between them is not counted: it is one gap's, not every gap's)."""
 
 from __future__ import annotations
 
@@ -71,4 +72,4 @@ def test_the_periods_merge_safely_with_fewer_rollouts_and_searches(
     # at 0.5 s every fifth step, more often when the range changes or the AV leaves and re-enters the
     # ramp phase (measured: 0.23 per ramp-lane step)
     assert rollouts[1] < 0.4 * rollouts[0], rollouts
-    assert searches[1] < 0.9 * searches[0], searches  # the lane changes' replans are not retries (77 -> 52)
+    assert searches[1] < 0.9 * searches[0], searches  # the lane changes' replans are not retries (77 -> 50)
