@@ -627,22 +627,35 @@ def evaluate_gaps(
     leaders: list[Car | None] = [None, *cars]
     followers: list[Car | None] = [*cars, None]
     paths = _CarPaths(rules, leaders, followers, ramp_leader)
+    pairs = enumerate(zip(leaders, followers, strict=True))
+    return [_option(rules, paths, g, x_m, speed_mps, lead, foll) for g, (lead, foll) in pairs]
+
+
+def evaluate_gap(
+    rules: GapRules, *, x_m: float, speed_mps: float, ramp_leader: Car | None, leader: Car | None, follower: Car | None
+) -> GapOption:
+    """The one gap between ``leader`` and ``follower`` (None: none) rolled out as
+    :func:`evaluate_gaps` rolls out each of its gaps: that gap's option bit for bit, at a gap's share
+    of the cost (a gap's rollout reads only its two cars and the ramp-lane leader)."""
+    paths = _CarPaths(rules, [leader], [follower], ramp_leader)
+    return _option(rules, paths, 0, x_m, speed_mps, leader, follower)
+
+
+def _option(
+    rules: GapRules, paths: _CarPaths, g: int, x_m: float, speed_mps: float, lead: Car | None, foll: Car | None
+) -> GapOption:
+    """Gap ``g``'s option from its rollout."""
+    ready, cost, first = _rollout(rules, paths, g, x_m, speed_mps, lead, foll)
     v_des = rules.desired_speed_mps
-    options = []
-    for g, (lead, foll) in enumerate(zip(leaders, followers, strict=True)):
-        ready, cost, first = _rollout(rules, paths, g, x_m, speed_mps, lead, foll)
-        options.append(
-            GapOption(
-                leader=lead,
-                follower=foll,
-                feasible=ready < math.inf,
-                ready_s=ready,
-                cost_s=cost if ready < math.inf else math.inf,
-                accel_mps2=first,
-                slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
-            )
-        )
-    return options
+    return GapOption(
+        leader=lead,
+        follower=foll,
+        feasible=ready < math.inf,
+        ready_s=ready,
+        cost_s=cost if ready < math.inf else math.inf,
+        accel_mps2=first,
+        slot_speed_mps=v_des if lead is None else min(lead.speed_mps, v_des),
+    )
 
 
 class _CarPaths:
