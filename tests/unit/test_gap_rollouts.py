@@ -42,13 +42,19 @@ cars = st.builds(
 )
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(
+# random scenes: the AV anywhere from before the ramp to past its end, a ramp-lane leader or none, and
+# up to 7 main-lane cars
+scenes = given(
     x=st.floats(-60.0, 185.0),
     v=speeds,
     ramp_leader=st.one_of(st.none(), cars),
     main=st.lists(cars, max_size=7, unique_by=lambda c: c.x_m),
 )
+many = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@many
+@scenes
 def test_vectorised_rollouts_equal_the_scalar_reference(rules, x, v, ramp_leader, main):
     got = evaluate_gaps(rules, x_m=x, speed_mps=v, ramp_leader=ramp_leader, main=main)
     want = gap_reference.evaluate_gaps(rules, x_m=x, speed_mps=v, ramp_leader=ramp_leader, main=main)
@@ -76,13 +82,8 @@ def test_dense_main_lane_scenes_equal_the_reference_and_cover_every_outcome(rule
     assert min(outcomes.values()) >= 20, outcomes
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(
-    x=st.floats(-60.0, 185.0),
-    v=speeds,
-    ramp_leader=st.one_of(st.none(), cars),
-    main=st.lists(cars, max_size=7, unique_by=lambda c: c.x_m),
-)
+@many
+@scenes
 def test_one_gap_rolled_out_alone_is_its_option_among_all(rules, x, v, ramp_leader, main):
     """``evaluate_gap`` (what a kept gap is rolled out with between the rollouts of every gap,
     decision.gap_period_s): each gap's option, every float equal, from its two cars alone."""
