@@ -143,13 +143,23 @@ def _screenshot_args(recording: Path, shot: Path, at_s: float, out: Path) -> lis
 
 
 # -- the command under Xvfb -------------------------------------------------------------------
+def _replay_warnings(stderr: str) -> list[str]:
+    """The replay's own warnings: without the note that sumo-gui crashed or hung at its shutdown
+    after the last step (sumo-gui 1.28 under Xvfb now and then does: controller/sumo/process.py),
+    which the run reports and survives; it is SUMO's, not the replay's."""
+    lines = [line for line in stderr.splitlines() if line.startswith("rampctl: warning:")]
+    return [
+        line for line in lines if not (line.startswith("rampctl: warning: sumo-gui ") and "after the last step" in line)
+    ]
+
+
 @gui_test
 def test_replay_screenshot_and_same_trajectory(recording, at_s, tmp_path):
     before = _digest(recording)
     shot, out = tmp_path / "shot.png", tmp_path / "replay"
     proc = _gui_cli(_screenshot_args(recording, shot, at_s, out))
     assert proc.returncode == 0, proc.stderr
-    assert "replay matches the recording" in proc.stdout and "rampctl: warning" not in proc.stderr
+    assert "replay matches the recording" in proc.stdout and not _replay_warnings(proc.stderr), proc.stderr
     recorded = pd.read_parquet(recording / "steps.parquet")
     replayed = pd.read_parquet(out / "steps.parquet")
     cols = ["t_rel_s", "av_x_m", "av_y_m", "av_heading_rad", "phase"]
@@ -176,7 +186,7 @@ def test_mismatch_is_a_warning_with_the_largest_deviation(recording, tmp_path):
     steps.to_parquet(tampered / "steps.parquet", index=False)
     proc = _gui_cli(["replay", str(tampered)])
     assert proc.returncode == 0, proc.stderr
-    warning = [line for line in proc.stderr.splitlines() if line.startswith("rampctl: warning:")]
+    warning = _replay_warnings(proc.stderr)
     t_rel = steps.loc[20, "t_rel_s"]
     assert len(warning) == 1 and f"largest deviation 0.500 m at t_rel_s={t_rel:g} " in warning[0], proc.stderr
     assert "replay matches" not in proc.stdout
