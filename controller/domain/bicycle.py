@@ -33,6 +33,12 @@ def steer_from_curvature(curvature_per_m: ArrayLike, *, wheelbase_m: float) -> N
     return np.arctan(wheelbase_m * np.asarray(curvature_per_m))
 
 
+def rate_limited_steer(steer_rad: float, *, held_rad: float, max_rate_radps: float, dt_s: float) -> float:
+    """``steer_rad`` as far as the actuator can turn from ``held_rad`` within ``dt_s`` at ``max_rate_radps``."""
+    reach = max_rate_radps * dt_s
+    return min(max(steer_rad, held_rad - reach), held_rad + reach)
+
+
 def step(state: VehicleState, *, speed_mps: float, steer_rad: float, dt_s: float, wheelbase_m: float) -> VehicleState:
     """Advance eq. 1 by ``dt_s`` with speed and steering held constant.
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from controller.domain.bicycle import step
+from controller.domain.bicycle import rate_limited_steer, step
 from controller.domain.state import VehicleState
 
 
@@ -87,8 +87,7 @@ def track_step(
         - gains.k_heading * err.heading_rad
         - math.atan2(gains.k_lat_1ps * err.lateral_m, v + gains.soft_speed_mps)
     )
-    rate = gains.max_steer_rate_radps * dt_s
-    steer = _clamp(steer, measured.steer_rad - rate, measured.steer_rad + rate)
+    steer = rate_limited_steer(steer, held_rad=measured.steer_rad, max_rate_radps=gains.max_steer_rate_radps, dt_s=dt_s)
     steer = _clamp(steer, -gains.max_steer_rad, gains.max_steer_rad)
     target_mps = ref_next.speed_mps - gains.k_position_1ps * err.along_m
     accel = _clamp((target_mps - v) / dt_s, -gains.max_decel_mps2, gains.max_accel_mps2)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 
+from controller.domain.bicycle import rate_limited_steer
 from controller.domain.bicycle import step as bicycle_step
 from controller.domain.state import Command, Phase, Snapshot, VehicleState, body_centre
 from controller.methods.base import Method
@@ -76,8 +77,8 @@ class APFMethod(Method):
             kappa = 0.0
         # the same steering actuator as the proposed method's (eq. 1 within tracking.max_steer_rate_radps)
         held = st.steer_rad if math.isfinite(st.steer_rad) else 0.0
-        reach = self.sc.tracking.max_steer_rate_radps * self.dt
-        steer = min(max(math.atan(v.wheelbase_m * kappa), held - reach), held + reach)
+        rate = self.sc.tracking.max_steer_rate_radps
+        steer = rate_limited_steer(math.atan(v.wheelbase_m * kappa), held_rad=held, max_rate_radps=rate, dt_s=self.dt)
         nxt = bicycle_step(st, speed_mps=speed, steer_rad=steer, dt_s=self.dt, wheelbase_m=v.wheelbase_m)
         # settle exactly on the main-lane centre instead of oscillating around it
         if abs(nxt.y_m - road.main_lane_y_m) < 0.02 and abs(nxt.heading_rad) < 0.01:

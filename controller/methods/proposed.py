@@ -850,7 +850,7 @@ class ProposedMethod(Method):
             kappa = min(max(-(st.heading_rad + unwind) / travel, -k_max), k_max)
         # eq. 1's steering within the actuator's rate (tracking.max_steer_rate_radps): what is driven keeps it
         steer = float(bicycle.steer_from_curvature(kappa, wheelbase_m=L))
-        steer = min(max(steer, held - rate * self.dt), held + rate * self.dt)
+        steer = bicycle.rate_limited_steer(steer, held_rad=held, max_rate_radps=rate, dt_s=self.dt)
         moved = bicycle.step(st, speed_mps=travel / self.dt, steer_rad=steer, dt_s=self.dt, wheelbase_m=L)
         return dataclasses.replace(moved, speed_mps=v, accel_mps2=(v - st.speed_mps) / self.dt)
 
