@@ -879,7 +879,6 @@ class ProposedMethod(Method):
             self.log(snap.t_rel_s, "hold" if hold else "resume", "on the committed path, for a follower")
         stop = -self.sc.vehicle.max_decel_mps2 if hold else self._steer_rate_accel(tr)
         x, v_x = self._brake_along(self._band_leader(snap, to_y_m=self.road.main_lane_y_m), accel_mps2=stop)
-        x, v_x = self._within_steer_rate(tr, x, v_x)
         xr = min(x - tr.x0_m, tr.x_end_m)
         y, slope, bend = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1, 2))
         if x - tr.x0_m >= tr.x_end_m:
@@ -893,68 +892,39 @@ class ProposedMethod(Method):
             max(v_x * math.sqrt(1.0 + slope * slope), v0 - veh.max_decel_mps2 * self.dt),
             v0 + veh.max_accel_mps2 * self.dt,
         )
+        kappa = bend / (1.0 + slope * slope) ** 1.5  # the path's curvature: the steering it takes (eq. 1)
         return VehicleState(
             x_m=x,
             y_m=y,
             heading_rad=math.atan(slope),
             speed_mps=speed,
             accel_mps2=(speed - self.state.speed_mps) / self.dt,
-            steer_rad=self._path_steer(slope, bend),
+            steer_rad=float(bicycle.steer_from_curvature(kappa, wheelbase_m=veh.wheelbase_m)),
         )
-
-    def _path_steer(self, slope: float, bend: float) -> float:
-        """eq. 1's steering that a path y(x) with y' = ``slope`` and y'' = ``bend`` takes (its curvature)."""
-        kappa = bend / (1.0 + slope * slope) ** 1.5
-        return float(bicycle.steer_from_curvature(kappa, wheelbase_m=self.sc.vehicle.wheelbase_m))
 
     def _steer_rate_accel(self, tr: QuinticTrajectory) -> float:
         """The most x acceleration along the committed path that leaves room to slow, at the IDM's
-        comfortable deceleration, to where each point ahead can be driven within the steering rate:
-        speed <= tracking.max_steer_rate_radps / |d(steer)/ds| (the plan's own speeds kept it;
-        the commit drives the path at the traffic's speed)."""
+        comfortable deceleration, to the x speed each point ahead can be driven at within the
+        steering rate: x' <= tracking.max_steer_rate_radps / |d(steer)/dx| (the plan's own speeds
+        kept it; the commit drives the path at the traffic's speed)."""
         st = self.state
         assert st is not None, "start() first"
-        xr = np.linspace(min(max(st.x_m - tr.x0_m, 0.0), tr.x_end_m), tr.x_end_m, 64)
-        slope, bend = (quintic.evaluate(tr.a, xr, order=r) for r in (1, 2))
-        steer = bicycle.steer_from_curvature(
-            bend / (1.0 + slope * slope) ** 1.5, wheelbase_m=self.sc.vehicle.wheelbase_m
+        x_now = min(max(st.x_m - tr.x0_m, 0.0), tr.x_end_m)
+        xr = np.linspace(x_now, tr.x_end_m, 64)
+        slope, bend, twist = (quintic.evaluate(tr.a, xr, order=r) for r in (1, 2, 3))
+        per_m = bicycle.steer_rate_along_path(  # at x' = 1 m/s: d(steer)/dx
+            x_dot_mps=1.0,
+            slope=slope,
+            slope_dx_per_m=bend,
+            slope_dx2_per_m2=twist,
+            wheelbase_m=self.sc.vehicle.wheelbase_m,
         )
-        s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(xr), np.diff(xr) * slope[1:]))])
-        turn = np.abs(np.diff(steer)) / np.maximum(np.diff(s), 1e-9)  # rad per m, between samples
-        v_cap = self.sc.tracking.max_steer_rate_radps / np.maximum(turn, 1e-9)
+        v_cap = self.sc.tracking.max_steer_rate_radps / np.maximum(np.abs(per_m), 1e-9)
+        v0 = st.speed_mps * math.cos(st.heading_rad)
         # the speed at the step's end, which is at least a step's travel on
-        room = np.maximum(s[:-1] - st.speed_mps * self.dt, 0.0)
-        v_path = float(np.min(np.sqrt(v_cap**2 + 2.0 * self.sc.idm.comfort_decel_mps2 * room)))
-        v_x = min(v_path, 1e6) / math.sqrt(1.0 + float(slope[0]) ** 2)
-        return (v_x - st.speed_mps * math.cos(st.heading_rad)) / self.dt
-
-    def _within_steer_rate(self, tr: QuinticTrajectory, x_m: float, v_x_mps: float) -> tuple[float, float]:
-        """The step along the committed path to ``x_m`` (x speed ``v_x_mps`` at its end), shortened
-        down to the braking limit where the path's steering there is farther than
-        ``tracking.max_steer_rate_radps`` allows from the steering held: the path's curvature changes
-        per metre, so driving it faster than it was planned for turns the wheel faster (a commit that
-        sped up along a path planned while braking: 0.73 rad/s against the 0.5 limit)."""
-        st, veh = self.state, self.sc.vehicle
-        assert st is not None, "start() first"
-        if not math.isfinite(st.steer_rad):
-            return x_m, v_x_mps
-        reach = self.sc.tracking.max_steer_rate_radps * self.dt
-
-        def too_fast(x: float) -> bool:
-            xr = min(x - tr.x0_m, tr.x_end_m)
-            slope, bend = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (1, 2))
-            return abs(self._path_steer(slope, bend) - st.steer_rad) > reach
-
-        v0 = max(st.speed_mps * math.cos(st.heading_rad), 0.0)
-        x_low = st.x_m + 0.5 * (v0 + max(v0 - veh.max_decel_mps2 * self.dt, 0.0)) * self.dt
-        # where even the braking limit cannot keep the rate, braking harder than the traffic asks helps no one
-        if x_m <= x_low or not too_fast(x_m) or too_fast(x_low):
-            return x_m, v_x_mps
-        lo, hi = x_low, x_m  # the steering's change grows with the distance driven within a step
-        for _ in range(20):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if too_fast(mid) else (mid, hi)
-        return lo, 2.0 * (lo - st.x_m) / self.dt - v0
+        room = np.maximum(xr - x_now - v0 * self.dt, 0.0)
+        v_x = float(np.min(np.sqrt(v_cap**2 + 2.0 * self.sc.idm.comfort_decel_mps2 * room)))
+        return (min(v_x, 1e6) - v0) / self.dt
 
     def _path_stop(self, tr: QuinticTrajectory) -> VehicleState:
         """Where braking at the vehicle's limit along the committed path stops the AV."""
