@@ -713,10 +713,9 @@ class ProposedMethod(Method):
         ramp end), or, past what braking allows, as early as the vehicle's braking limit allows;
         from there the short cluster's slowest end speed (:func:`creep_speeds`) must still have a
         drivable candidate (the planner's kinematic checks, no traffic)."""
-        st, road, veh = self.state, self.road, self.sc.vehicle
+        st, road = self.state, self.road
         assert st is not None, "start() first"
-        v = max(st.speed_mps * math.cos(st.heading_rad), 0.0)
-        x_stop = st.x_m + v * v / (2.0 * veh.max_decel_mps2)
+        v, x_stop = self._braking_stop()
         if x_stop <= road.ramp_length_m - self.sc.idm.ramp_end_stop_margin_m:
             return False
         # an abort from within the ramp lane is turned into a commit only for a creeping AV: it stops
@@ -928,10 +927,7 @@ class ProposedMethod(Method):
 
     def _path_stop(self, tr: QuinticTrajectory) -> VehicleState:
         """Where braking at the vehicle's limit along the committed path stops the AV."""
-        st, veh = self.state, self.sc.vehicle
-        assert st is not None, "start() first"
-        v = max(st.speed_mps * math.cos(st.heading_rad), 0.0)
-        xr = min(max(st.x_m + v * v / (2.0 * veh.max_decel_mps2) - tr.x0_m, 0.0), tr.x_end_m)
+        xr = min(max(self._braking_stop()[1] - tr.x0_m, 0.0), tr.x_end_m)
         y, slope = (float(quintic.evaluate(tr.a, xr, order=r)) for r in (0, 1))
         return VehicleState(x_m=tr.x0_m + xr, y_m=y, heading_rad=math.atan(slope), speed_mps=0.0)
 
@@ -951,10 +947,14 @@ class ProposedMethod(Method):
         """Whether braking at the vehicle's limit stops the AV before the ramp lane ends: holding the
         lane instead of committing is only a way out then (else it stops across the lane line past
         the ramp end, a standing obstacle half in the main lane: a flow_x2 run)."""
+        return self._braking_stop()[1] <= self.road.ramp_length_m
+
+    def _braking_stop(self) -> tuple[float, float]:
+        """The AV's speed along the road (m/s) and where braking at the vehicle's limit stops it (x, m)."""
         st = self.state
         assert st is not None, "start() first"
-        v = st.speed_mps * math.cos(st.heading_rad)
-        return st.x_m + v * v / (2.0 * self.sc.vehicle.max_decel_mps2) <= self.road.ramp_length_m
+        v = max(st.speed_mps * math.cos(st.heading_rad), 0.0)
+        return v, st.x_m + v * v / (2.0 * self.sc.vehicle.max_decel_mps2)
 
     def _commit_cuts_in(self, snap: Snapshot, tr: QuinticTrajectory) -> bool:
         """Whether going on along the committed path would break the gap rule with a follower
